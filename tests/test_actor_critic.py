@@ -152,10 +152,14 @@ def test_actor_critic_learns_cartpole_v1():
     ("changes", "error", "match"),
     [
         ({"gamma": -0.1}, ValueError, r"ActorCriticConfig\.gamma must be in \[0, 1\], got -0\.1"),
-        ({"policy_lr": 0}, ValueError, r"ActorCriticConfig\.policy_lr must be in \(0, inf\], got 0"),
+        ({"policy_lr": 0}, ValueError, r"ActorCriticConfig\.policy_lr must be in \(0, inf\), got 0"),
         ({"value_lr": "fast"}, TypeError, r"ActorCriticConfig\.value_lr must be a real number"),
-        ({"episodes": 0}, ValueError, r"ActorCriticConfig\.episodes must be in \[1, inf\], got 0"),
-        ({"hidden": ()}, TypeError, r"ActorCriticConfig\.hidden must be a non-empty tuple"),
+        ({"episodes": 0}, ValueError, r"ActorCriticConfig\.episodes must be an int >= 1, got 0"),
+        (
+            {"hidden": ()},
+            ValueError,
+            r"ActorCriticConfig\.hidden must be a non-empty tuple of ints >= 1, got \(\)",
+        ),
         ({"discount_updates": "yes"}, TypeError, r"ActorCriticConfig\.discount_updates must be a bool"),
         ({"env_id": "Nope-v0"}, ValueError, r"ActorCriticConfig\.env_id must be a registered"),
         ({"init": "he"}, ValueError, r"ActorCriticConfig\.init must be one of"),

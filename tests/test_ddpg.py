@@ -315,10 +315,18 @@ def test_run_is_deterministic_and_follows_the_protocol(config_class):
 @pytest.mark.parametrize(
     ("kwargs", "error", "match"),
     [
-        ({"gamma": 1.5}, ValueError, r"DDPGConfig.gamma must be a finite number in \[0.0, 1.0\], got 1.5"),
-        ({"tau": 0.0}, ValueError, r"DDPGConfig.tau must be a finite number in \(0.0, 1.0\]"),
-        ({"net_arch": ()}, ValueError, r"DDPGConfig.net_arch must be a non-empty tuple of positive ints"),
-        ({"net_arch": [64, 64]}, ValueError, r"DDPGConfig.net_arch"),
+        ({"gamma": 1.5}, ValueError, r"DDPGConfig.gamma must be in \[0.0, 1.0\], got 1.5"),
+        ({"tau": 0.0}, ValueError, r"DDPGConfig.tau must be in \(0.0, 1.0\], got 0.0"),
+        (
+            {"net_arch": ()},
+            ValueError,
+            r"DDPGConfig.net_arch must be a non-empty tuple of ints >= 1, got \(\)",
+        ),
+        (
+            {"net_arch": [64, 64]},
+            TypeError,
+            r"DDPGConfig.net_arch must be a non-empty tuple of ints >= 1, got \[64, 64\]",
+        ),
         ({"batch_size": 0}, ValueError, r"DDPGConfig.batch_size must be an int >= 1, got 0"),
         ({"total_timesteps": 10.0}, TypeError, r"DDPGConfig.total_timesteps must be an int"),
         ({"action_noise_std": -0.1}, ValueError, r"DDPGConfig.action_noise_std"),

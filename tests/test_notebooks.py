@@ -26,7 +26,9 @@ def test_pair_is_in_sync_and_output_free(source):
     as_text = jupytext.writes(jupytext.read(notebook), fmt="py:percent")
     assert as_text == source.read_text(), f"{notebook.name} differs from {source.name}: run `make sync`"
     cells = json.loads(notebook.read_text())["cells"]
-    assert all(not c.get("outputs") for c in cells if c["cell_type"] == "code"), f"{notebook.name} has outputs"
+    assert all(not c.get("outputs") for c in cells if c["cell_type"] == "code"), (
+        f"{notebook.name} has outputs"
+    )
     parameters = [c for c in cells if "parameters" in c.get("metadata", {}).get("tags", [])]
     assert len(parameters) == 1, f"{source.name} needs exactly one cell tagged 'parameters'"
 

@@ -360,16 +360,16 @@ def test_configs_are_json_serialisable_dataclasses():
         ({"critic": "lstd"}, ValueError, "critic must be one of"),
         ({"alpha": -1.0}, ValueError, "alpha must be in"),
         ({"beta": "0.1"}, TypeError, "beta must be a real number"),
-        ({"alpha_h": math.nan}, ValueError, "alpha_h must be in"),
-        ({"num_tilings": 0}, ValueError, "num_tilings must be >= 1, got 0"),
+        ({"alpha_h": math.nan}, ValueError, "alpha_h must be a finite number in"),
+        ({"num_tilings": 0}, ValueError, "num_tilings must be an int >= 1, got 0"),
         ({"tiles": 2.5}, TypeError, "tiles must be an int"),
-        ({"eval_every": 0}, ValueError, "eval_every must be >= 1"),
+        ({"eval_every": 0}, ValueError, "eval_every must be an int >= 1"),
         (
             {"behaviour_episodes": 150},
             ValueError,
             "behaviour_episodes must be a multiple of eval_every=100, got 150",
         ),
-        ({"behaviour_cap": 0}, ValueError, "behaviour_cap must be >= 1"),
+        ({"behaviour_cap": 0}, ValueError, "behaviour_cap must be an int >= 1"),
         ({"eval_max_steps": True}, TypeError, "eval_max_steps must be an int"),
     ],
 )
@@ -379,7 +379,7 @@ def test_mountain_car_config_validation(kwargs, error, match):
 
 
 def test_pendulum_config_validation_and_seeds():
-    with pytest.raises(ValueError, match="PendulumOffPolicyConfig.episode_steps must be >= 1, got 0"):
+    with pytest.raises(ValueError, match="PendulumOffPolicyConfig.episode_steps must be an int >= 1, got 0"):
         PendulumOffPolicyConfig(episode_steps=0)
     with pytest.raises(ValueError, match="seeds must be"):
         PendulumOffPolicyConfig(**TINY_PENDULUM).run_many([])

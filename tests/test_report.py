@@ -9,7 +9,7 @@ import pytest
 
 from pglab import report
 
-GOOD = textwrap.dedent('''\
+GOOD = textwrap.dedent("""\
     # ---
     # jupyter:
     #   jupytext:
@@ -44,10 +44,11 @@ GOOD = textwrap.dedent('''\
     # %% [markdown]
     # ## Discussion
     # Everything agrees.
-    ''')
+    """)
 
 BAD = GOOD.replace("# # A good notebook", "# # A bad notebook").replace(
-    "N = scaled(smoke=2, default=3, paper=4)", "N = 1\nraise RuntimeError('boom in the parameters cell')")
+    "N = scaled(smoke=2, default=3, paper=4)", "N = 1\nraise RuntimeError('boom in the parameters cell')"
+)
 
 
 @pytest.fixture
@@ -80,7 +81,9 @@ def test_report_builds_caches_and_keeps_smoke_apart(project):
     assert report.build("smoke", quiet=True) == 0
     assert {p: p.stat().st_mtime_ns for p in (project / "figures").rglob("*")} == before
     smoke_readme = (project / "build" / "smoke" / "report" / "README.md").read_text()
-    assert "| good | n | test | N is the scale's value | 3 at default | 2 | **not reproduced** |" in smoke_readme
+    assert (
+        "| good | n | test | N is the scale's value | 3 at default | 2 | **not reproduced** |" in smoke_readme
+    )
 
 
 def test_failing_notebook_is_named_and_the_rest_still_builds(project):
@@ -88,8 +91,10 @@ def test_failing_notebook_is_named_and_the_rest_still_builds(project):
     assert report.build("default", quiet=True) == 1
     readme = (project / "report" / "README.md").read_text()
     assert "| [bad](#bad) | failed |" in readme and "| [good](#good) | executed |" in readme
-    expected = ("bad.py failed in cell 1 (`from pglab.experiment import current_scale, figure_dir, scaled`): "
-                "RuntimeError: boom in the parameters cell")
+    expected = (
+        "bad.py failed in cell 1 (`from pglab.experiment import current_scale, figure_dir, scaled`): "
+        "RuntimeError: boom in the parameters cell"
+    )
     assert expected in readme
     assert "| good | n |" in readme
 
@@ -106,3 +111,19 @@ def test_only_executes_the_selected_notebook_but_lists_all(project):
     assert report.build("default", only=["good"], quiet=True) == 0
     readme = (project / "report" / "README.md").read_text()
     assert "| [good](#good) | executed |" in readme and "| [bad](#bad) | not built |" in readme
+
+
+def test_each_scale_writes_its_own_folders(project):
+    """default → figures/ and report/; paper beside them (figures/paper/, report/paper/); smoke only under build/."""
+    from pglab.experiment import figure_dir
+
+    assert figure_dir("good", "default") == project / "figures" / "good"
+    assert figure_dir("good", "paper") == project / "figures" / "paper" / "good"
+    assert figure_dir("good", "smoke") == project / "build" / "smoke" / "figures" / "good"
+    assert report.report_dir("default") == project / "report"
+    assert report.report_dir("paper") == project / "report" / "paper"
+    assert report.report_dir("smoke") == project / "build" / "smoke" / "report"
+    with pytest.raises(ValueError, match="'paper'"):
+        figure_dir("paper", "default")  # would collide with the paper-scale folder
+    with pytest.raises(ValueError, match="huge"):
+        report.report_dir("huge")

@@ -13,9 +13,10 @@ from pathlib import Path
 import pytest
 from toy_configs import BatchedCountingConfig, CountingConfig, calls
 
+from pglab.algos.reinforce import seed_002_variants
 from pglab.provenance import code_hash
 from pglab.store import ResultStore
-from pglab.sweep import run_sweep
+from pglab.sweep import _plan, run_sweep
 
 
 def test_sweep_trains_once_then_reuses(tmp_path):
@@ -45,6 +46,25 @@ def test_batched_config_trains_missing_seeds_in_one_call(tmp_path):
     # the batched path gives exactly what separate runs give
     single = CountingConfig(log=str(tmp_path / "single")).run(3)
     assert store.get(config, 3).episodes["return"].tolist() == single.episodes["return"].tolist()
+
+
+def test_batched_runs_are_dealt_round_robin_over_workers():
+    """Missing runs come variant by variant; dealt round-robin, every worker's batch holds every variant."""
+    variants = seed_002_variants(10)
+    missing = [(label, config, seed) for label, config in variants.items() for seed in range(30)]
+    tasks = _plan(missing, workers=2, max_group=150)
+    assert [len(task) for task in tasks] == [75, 75]
+    for task in tasks:
+        assert {label: sum(1 for lb, _, _ in task if lb == label) for label in variants} == dict.fromkeys(
+            variants, 15
+        )
+    assert sorted((lb, s) for task in tasks for lb, _, s in task) == sorted((lb, s) for lb, _, s in missing)
+    assert [len(t) for t in _plan(missing, workers=1, max_group=40)] == [
+        38,
+        38,
+        37,
+        37,
+    ]  # max_group caps a task
 
 
 def test_process_pool_gives_the_same_results_as_inline(tmp_path):

@@ -40,7 +40,7 @@ class CountingConfig:
 class BatchedCountingConfig(CountingConfig):
     """The same runs, trained through ``run_many`` (one line per call, listing its seeds)."""
 
-    def run_many(self, seeds: list[int]) -> list[RunResult]:
+    def run_many(self, seeds: list[int], progress: bool = False) -> list[RunResult]:
         with Path(self.log).open("a") as handle:
             handle.write(f"many {' '.join(map(str, seeds))}\n")
         return [_random_run(s, self.episodes) for s in seeds]

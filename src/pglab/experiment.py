@@ -51,13 +51,18 @@ def scaled(*, smoke: T, default: T, paper: T) -> T:
 def figure_dir(notebook: str, scale: str | None = None) -> Path:
     """Folder for a notebook's figures, CSVs and claims.json (created).
 
-    ``default`` and ``paper`` write the committed ``figures/<notebook>/``; ``smoke`` writes only under
+    ``default`` writes the committed ``figures/<notebook>/``, ``paper`` writes ``figures/paper/<notebook>/`` (so a
+    paper-scale run sits beside the default figures instead of over them); ``smoke`` writes only under
     ``build/smoke/figures/<notebook>/`` so CI never touches committed figures.
     """
     scale = validate_scale(scale or current_scale())
-    if not notebook or "/" in notebook or notebook.startswith("."):
-        raise ValueError(f"notebook name must be a plain file stem, got {notebook!r}")
-    base = build_root() / "smoke" / "figures" if scale == "smoke" else project_root() / "figures"
+    if not notebook or "/" in notebook or notebook.startswith(".") or notebook == "paper":
+        raise ValueError(f"notebook name must be a plain file stem other than 'paper', got {notebook!r}")
+    base = {
+        "smoke": build_root() / "smoke" / "figures",
+        "default": project_root() / "figures",
+        "paper": project_root() / "figures" / "paper",
+    }[scale]
     path = base / notebook
     path.mkdir(parents=True, exist_ok=True)
     return path

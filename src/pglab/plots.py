@@ -93,6 +93,7 @@ def learning_curve(
     unit: str = "seed",
     window: int = 1,
     max_return: float | None = None,
+    max_label: str = "maximum",
     mark_best: bool = True,
     xlabel: str | None = None,
     ylabel: str | None = None,
@@ -104,7 +105,8 @@ def learning_curve(
     """Mean learning curve per ``hue`` with a 95% bootstrap band over runs (``unit``).
 
     Each run is smoothed with a sliding window of ``window`` points first. A marker shows where each
-    mean curve peaks; a dotted line marks ``max_return``. Saves PNG + CSV at ``path`` unless ``ax`` is given.
+    mean curve peaks; a dotted line marks ``max_return`` (legend: ``max_label``, e.g. "solved" for a threshold).
+    Saves PNG + CSV at ``path`` unless ``ax`` is given.
     """
     for column in (x, y, hue, unit):
         if column not in df.columns:
@@ -132,7 +134,7 @@ def learning_curve(
             pd.DataFrame({hue: label, x: grid, "mean": mean, "ci_low": low, "ci_high": high, "runs": n_runs})
         )
     if max_return is not None:
-        ax.axhline(max_return, ls=":", color="black", lw=1.2, label=f"maximum ({max_return:g})")
+        ax.axhline(max_return, ls=":", color="black", lw=1.2, label=f"{max_label} ({max_return:g})")
     ax.set_xlabel(xlabel or x.replace("_", " "))
     ylab = ylabel or y.replace("_", " ")
     ax.set_ylabel(f"{ylab} (sliding window {window})" if window > 1 else ylab)

@@ -238,7 +238,12 @@ def build(
 
 
 def report_dir(scale: str) -> Path:
-    return build_root() / "smoke" / "report" if scale == "smoke" else project_root() / "report"
+    """``report/`` for the default scale, ``report/paper/`` for paper scale, under ``build/`` for smoke."""
+    return {
+        "smoke": build_root() / "smoke" / "report",
+        "default": project_root() / "report",
+        "paper": project_root() / "report" / "paper",
+    }[validate_scale(scale)]
 
 
 def _cell(value) -> str:

@@ -71,8 +71,13 @@ def _init_worker() -> None:
     os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 
-def _train_and_store(store_root: str, pairs: list[tuple[Any, int]]) -> list[RunResult]:
-    """Train ``pairs`` (configs with seeds) as one task and store each run; runs in a worker."""
+def _train_and_store(
+    store_root: str, pairs: list[tuple[Any, int]], progress: bool = False
+) -> list[RunResult]:
+    """Train ``pairs`` (configs with seeds) as one task and store each run; runs in a worker.
+
+    ``progress`` shows the batched engine's own bar (episodes), so a long batched task is not silent.
+    """
     _init_worker()
     store = ResultStore(store_root)
     start = time.perf_counter()
@@ -80,9 +85,9 @@ def _train_and_store(store_root: str, pairs: list[tuple[Any, int]]) -> list[RunR
     seeds = [s for _, s in pairs]
     first = configs[0]
     if len(pairs) > 1 and hasattr(type(first), "run_group"):
-        results = type(first).run_group(pairs)
+        results = type(first).run_group(pairs, progress=progress)
     elif len(pairs) > 1:
-        results = first.run_many(seeds)
+        results = first.run_many(seeds, progress=progress)
     else:
         results = [first.run(seeds[0])]
     if len(results) != len(pairs):
@@ -120,7 +125,7 @@ def default_workers() -> int:
 def _plan(
     missing: list[tuple[str, Any, int]], workers: int, max_group: int
 ) -> list[list[tuple[str, Any, int]]]:
-    """Group missing runs into tasks: batched configs are chunked so every worker gets a share."""
+    """Group missing runs into tasks: batched configs are dealt round-robin so every worker gets a like share."""
     tasks: list[list[tuple[str, Any, int]]] = []
     groups: dict[Any, list[tuple[str, Any, int]]] = {}
     for item in missing:
@@ -133,9 +138,10 @@ def _plan(
         else:
             tasks.append([item])
     for items in groups.values():
-        n_chunks = max(workers, -(-len(items) // max_group))
-        size = -(-len(items) // n_chunks)
-        tasks.extend(items[i : i + size] for i in range(0, len(items), size))
+        # Round-robin chunks: missing runs come variant by variant, and variants differ in episode length (a
+        # learning variant's episodes are longer), so contiguous chunks would leave one worker idle at the end.
+        n_chunks = min(len(items), max(workers, -(-len(items) // max_group)))
+        tasks.extend(items[i::n_chunks] for i in range(n_chunks))
     return tasks
 
 
@@ -183,7 +189,7 @@ def run_sweep(
     bar = tqdm(total=len(seeds) * len(configs), initial=len(result.runs), desc=desc, disable=not progress)
     try:
         futures = {
-            executor.submit(_train_and_store, str(store.root), [(c, s) for _, c, s in task]): task
+            executor.submit(_train_and_store, str(store.root), [(c, s) for _, c, s in task], progress): task
             for task in tasks
         }
         for future in as_completed(futures):

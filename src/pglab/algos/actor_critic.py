@@ -29,9 +29,6 @@ import torch.nn.functional as F
 from tqdm.auto import tqdm
 
 from pglab.algos.reinforce import (
-    check_choice,
-    check_hidden,
-    check_number,
     env_action,
     evaluate,
     make_policy,
@@ -42,6 +39,7 @@ from pglab.algos.reinforce import (
 from pglab.policies import INIT_SCHEMES, GaussianMLPPolicy, ValueMLP
 from pglab.results import RunResult, episodes_frame
 from pglab.seeding import seed_everything
+from pglab.validation import check_choice, check_int, check_real, check_widths
 
 
 @dataclass(frozen=True)
@@ -81,18 +79,18 @@ class ActorCriticConfig:
             raise TypeError(f"{name}.env_id must be a non-empty str, got {self.env_id!r}")
         if self.env_id not in gym.registry:
             raise ValueError(f"{name}.env_id must be a registered gymnasium env id, got {self.env_id!r}")
-        check_number(name, "episodes", self.episodes, low=1, integer=True)
-        check_hidden(name, "hidden", self.hidden)
-        check_hidden(name, "value_hidden", self.value_hidden)
+        check_int(name, "episodes", self.episodes, low=1)
+        check_widths(name, "hidden", self.hidden)
+        check_widths(name, "value_hidden", self.value_hidden)
         check_choice(name, "init", self.init, INIT_SCHEMES)
-        check_number(name, "policy_lr", self.policy_lr, low=0, low_open=True)
-        check_number(name, "value_lr", self.value_lr, low=0, low_open=True)
-        check_number(name, "gamma", self.gamma, low=0, high=1)
+        check_real(name, "policy_lr", self.policy_lr, low=0, low_open=True)
+        check_real(name, "value_lr", self.value_lr, low=0, low_open=True)
+        check_real(name, "gamma", self.gamma, low=0, high=1)
         for flag in ("discount_updates", "bootstrap_truncated", "learn_sigma"):
             if not isinstance(getattr(self, flag), bool):
                 raise TypeError(f"{name}.{flag} must be a bool, got {getattr(self, flag)!r}")
-        check_number(name, "sigma", self.sigma, low=0, low_open=True)
-        check_number(name, "test_episodes", self.test_episodes, low=0, integer=True)
+        check_real(name, "sigma", self.sigma, low=0, low_open=True)
+        check_int(name, "test_episodes", self.test_episodes, low=0)
 
     def losses(self, log_prob, values, reward, terminal, discount) -> tuple[torch.Tensor, torch.Tensor]:
         """Critic and actor losses of one transition.

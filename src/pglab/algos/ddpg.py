@@ -41,9 +41,10 @@ from gymnasium import spaces
 from torch import nn
 
 import pglab  # noqa: F401  (registers the pglab environments)
-from pglab.algos.ppo import check_env_kwargs, check_float, check_int, make_env
+from pglab.algos.ppo import make_env
 from pglab.results import RunResult, episodes_frame
 from pglab.seeding import eval_seed, seed_everything
+from pglab.validation import check_env_kwargs, check_int, check_real, check_widths
 
 # ---------------------------------------------------------------------------------------------------------
 # Shared torch pieces
@@ -155,15 +156,6 @@ def check_box_env(owner: str, env: gym.Env) -> None:
         raise ValueError(f"{owner}: the action space must have finite bounds, got {act}")
 
 
-def check_net_arch(owner: str, name: str, value) -> None:
-    if not (
-        isinstance(value, tuple)
-        and value
-        and all(isinstance(h, int) and not isinstance(h, bool) and h >= 1 for h in value)
-    ):
-        raise ValueError(f"{owner}.{name} must be a non-empty tuple of positive ints, got {value!r}")
-
-
 def eval_frame(rows: list[dict]) -> pd.DataFrame:
     return pd.DataFrame(rows, columns=["env_steps", "eval_return", "eval_std", "wall_s"])
 
@@ -263,11 +255,11 @@ class OffPolicyConfig:
             ("eval_episodes", 1),
         ]:
             check_int(owner, name, getattr(self, name), low)
-        check_float(owner, "gamma", self.gamma, 0.0, 1.0)
-        check_float(owner, "tau", self.tau, 0.0, 1.0, low_open=True)
-        check_float(owner, "learning_rate", self.learning_rate, 0.0, low_open=True)
-        check_float(owner, "action_noise_std", self.action_noise_std, 0.0)
-        check_net_arch(owner, "net_arch", self.net_arch)
+        check_real(owner, "gamma", self.gamma, 0.0, 1.0)
+        check_real(owner, "tau", self.tau, 0.0, 1.0, low_open=True)
+        check_real(owner, "learning_rate", self.learning_rate, 0.0, low_open=True)
+        check_real(owner, "action_noise_std", self.action_noise_std, 0.0)
+        check_widths(owner, "net_arch", self.net_arch)
         env = make_env(self.env_id, self.env_kwargs)
         try:
             check_box_env(owner, env)

@@ -31,7 +31,6 @@ numbers from ``numpy.random.default_rng(seed)`` in a fixed order, so ``run_many(
 
 from __future__ import annotations
 
-import math
 import time
 import warnings
 from dataclasses import dataclass
@@ -47,6 +46,7 @@ from pglab.envs.finite import FiniteMDPEnv
 from pglab.mdp import TabularMDP, check_policy
 from pglab.policies import LinearGaussianPolicy, LinearSoftmaxPolicy
 from pglab.results import RunResult, episodes_frame
+from pglab.validation import check_choice, check_int, check_real, check_seeds
 
 CRITICS = ("td", "gtd")
 INTERESTS = ("excursion", "start")
@@ -302,35 +302,6 @@ class LinearOffPolicyActorCritic:
 # --------------------------------------------------------------------------------------------------
 
 
-def _check_real(owner: str, name: str, value, low: float, high: float = math.inf) -> None:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise TypeError(f"{owner}.{name} must be a real number, got {value!r} ({type(value).__name__})")
-    if not (math.isfinite(value) and low <= value <= high):
-        raise ValueError(f"{owner}.{name} must be in [{low}, {high}], got {value!r}")
-
-
-def _check_int(owner: str, name: str, value, low: int) -> None:
-    if isinstance(value, bool) or not isinstance(value, int):
-        raise TypeError(f"{owner}.{name} must be an int, got {value!r} ({type(value).__name__})")
-    if value < low:
-        raise ValueError(f"{owner}.{name} must be >= {low}, got {value!r}")
-
-
-def _check_choice(owner: str, name: str, value, choices: tuple[str, ...]) -> None:
-    if value not in choices:
-        raise ValueError(f"{owner}.{name} must be one of {choices}, got {value!r}")
-
-
-def _check_seeds(seeds) -> list[int]:
-    seeds = list(seeds)
-    if not seeds:
-        raise ValueError("seeds must be a non-empty list of non-negative ints, got []")
-    for seed in seeds:
-        if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-            raise ValueError(f"seeds must be non-negative ints, got {seed!r}")
-    return [int(seed) for seed in seeds]
-
-
 def make_tabular_env(
     env_id: str, gamma: float, n_runs: int, behaviour=None, features: str = "model"
 ) -> TabularBatchEnv:
@@ -344,10 +315,10 @@ def make_tabular_env(
 
 def _validate_common(owner: str, config, behaviour=None) -> None:
     """Fields every config here has; env_id must name a registered tabular pglab env."""
-    _check_real(owner, "gamma", config.gamma, 0.0, 1.0)
-    _check_int(owner, "total_steps", config.total_steps, 1)
-    _check_int(owner, "trace_every", config.trace_every, 1)
-    _check_choice(owner, "features", config.features, FEATURES)
+    check_real(owner, "gamma", config.gamma, 0.0, 1.0)
+    check_int(owner, "total_steps", config.total_steps, 1)
+    check_int(owner, "trace_every", config.trace_every, 1)
+    check_choice(owner, "features", config.features, FEATURES)
     if not isinstance(config.env_id, str) or config.env_id not in gym.registry:
         raise ValueError(f"{owner}.env_id must be a registered gymnasium id, got {config.env_id!r}")
     creator = load_env_creator(gym.spec(config.env_id).entry_point)
@@ -548,17 +519,17 @@ class _LinearActorCriticConfig:
 
     def __post_init__(self) -> None:
         owner = type(self).__name__
-        _check_real(owner, "lam", self.lam, 0.0, 1.0)
-        _check_choice(owner, "critic", self.critic, CRITICS)
-        _check_real(owner, "alpha", self.alpha, 0.0)
+        check_real(owner, "lam", self.lam, 0.0, 1.0)
+        check_choice(owner, "critic", self.critic, CRITICS)
+        check_real(owner, "alpha", self.alpha, 0.0)
         if self.alpha_h is not None:
-            _check_real(owner, "alpha_h", self.alpha_h, 0.0)
-        _check_real(owner, "beta", self.beta, 0.0)
+            check_real(owner, "alpha_h", self.alpha_h, 0.0)
+        check_real(owner, "beta", self.beta, 0.0)
         _validate_common(owner, self, self.behaviour)
 
     def run_many(self, seeds: list[int], progress: bool = False) -> list[RunResult]:
         """Train one run per seed, all in lockstep; equal to ``[self.run(s) for s in seeds]``."""
-        seeds = _check_seeds(seeds)
+        seeds = check_seeds(seeds)
         env = make_tabular_env(self.env_id, self.gamma, len(seeds), self.behaviour, self.features)
         learner = LinearOffPolicyActorCritic(
             LinearSoftmaxPolicy(env.action_space.n, env.n_features),
@@ -618,8 +589,8 @@ class GACConfig(_LinearActorCriticConfig):
         owner = type(self).__name__
         for name in ("lam_critic", "lam_actor"):
             if getattr(self, name) is not None:
-                _check_real(owner, name, getattr(self, name), 0.0, 1.0)
-        _check_choice(owner, "interest", self.interest, INTERESTS)
+                check_real(owner, name, getattr(self, name), 0.0, 1.0)
+        check_choice(owner, "interest", self.interest, INTERESTS)
 
     def _learner_options(self) -> dict:
         return {
@@ -660,13 +631,13 @@ class QLearningConfig:
 
     def __post_init__(self) -> None:
         owner = type(self).__name__
-        _check_real(owner, "alpha", self.alpha, 0.0)
-        _check_real(owner, "epsilon", self.epsilon, 0.0, 1.0)
+        check_real(owner, "alpha", self.alpha, 0.0)
+        check_real(owner, "epsilon", self.epsilon, 0.0, 1.0)
         _validate_common(owner, self)
 
     def run_many(self, seeds: list[int], progress: bool = False) -> list[RunResult]:
         """Train one run per seed in lockstep; equal to ``[self.run(s) for s in seeds]``."""
-        seeds = _check_seeds(seeds)
+        seeds = check_seeds(seeds)
         n_runs = len(seeds)
         env = make_tabular_env(self.env_id, self.gamma, n_runs, features=self.features)
         n_actions = env.action_space.n

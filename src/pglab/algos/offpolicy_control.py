@@ -39,16 +39,13 @@ from tqdm.auto import tqdm
 from pglab.algos.offpolicy import (
     CRITICS,
     LinearOffPolicyActorCritic,
-    _check_choice,
-    _check_int,
-    _check_real,
-    _check_seeds,
 )
 from pglab.envs.classic_batched import BatchedMountainCar, BatchedPendulum
 from pglab.envs.tiles import TileCoder, mountain_car_coder, pendulum_coder, pendulum_state
 from pglab.policies import LinearGaussianPolicy, LinearSoftmaxPolicy
 from pglab.results import RunResult, episodes_frame
 from pglab.seeding import eval_seed
+from pglab.validation import check_choice, check_int, check_real, check_seeds
 
 ALGORITHMS = ("offpac", "gac")
 BLOCK_STEPS = 1_000
@@ -188,14 +185,14 @@ class _OffPolicyControlConfig:
 
     def __post_init__(self) -> None:
         owner = type(self).__name__
-        _check_choice(owner, "algorithm", self.algorithm, ALGORITHMS)
-        _check_real(owner, "lam", self.lam, 0.0, 1.0)
-        _check_real(owner, "gamma", self.gamma, 0.0, 1.0)
-        _check_choice(owner, "critic", self.critic, CRITICS)
+        check_choice(owner, "algorithm", self.algorithm, ALGORITHMS)
+        check_real(owner, "lam", self.lam, 0.0, 1.0)
+        check_real(owner, "gamma", self.gamma, 0.0, 1.0)
+        check_choice(owner, "critic", self.critic, CRITICS)
         for name in ("alpha", "beta") + (("alpha_h",) if self.alpha_h is not None else ()):
-            _check_real(owner, name, getattr(self, name), 0.0)
+            check_real(owner, name, getattr(self, name), 0.0)
         for name in ("num_tilings", "tiles", "behaviour_episodes", "eval_every", "eval_episodes"):
-            _check_int(owner, name, getattr(self, name), 1)
+            check_int(owner, name, getattr(self, name), 1)
         if self.behaviour_episodes % self.eval_every:
             raise ValueError(
                 f"{owner}.behaviour_episodes must be a multiple of eval_every={self.eval_every}, "
@@ -247,7 +244,7 @@ class _OffPolicyControlConfig:
     def train(self, seeds: list[int], progress: bool = False) -> Trained:
         """:meth:`run_many`, also returning every run's parameters at the end of its budget (e.g. to draw the
         learned critic or policy over the state space)."""
-        seeds = _check_seeds(seeds)
+        seeds = check_seeds(seeds)
         n_runs = len(seeds)
         features = self.features()
         learner = self.make_learner(n_runs, features)
@@ -380,7 +377,7 @@ class MountainCarOffPolicyConfig(_OffPolicyControlConfig):
     def __post_init__(self) -> None:
         super().__post_init__()
         for name in ("behaviour_cap", "eval_max_steps"):
-            _check_int(type(self).__name__, name, getattr(self, name), 1)
+            check_int(type(self).__name__, name, getattr(self, name), 1)
 
     def features(self) -> TileFeatureMap:
         return mountain_car_features(self.num_tilings, self.tiles)
@@ -441,7 +438,7 @@ class PendulumOffPolicyConfig(_OffPolicyControlConfig):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        _check_int(type(self).__name__, "episode_steps", self.episode_steps, 1)
+        check_int(type(self).__name__, "episode_steps", self.episode_steps, 1)
 
     @property
     def behaviour_cap(self) -> int:

@@ -19,7 +19,6 @@ against torch autograd, and one full update against SB3's ``PPO.train``, in ``te
 
 from __future__ import annotations
 
-import json
 import math
 import time
 from dataclasses import dataclass
@@ -31,45 +30,7 @@ from gymnasium import spaces
 
 from pglab.results import RunResult, episodes_frame
 from pglab.seeding import eval_seed, seed_everything
-
-# ---------------------------------------------------------------------------------------------------------
-# Config validation helpers (shared with pglab.algos.sb3)
-
-
-def check_int(owner: str, name: str, value, low: int) -> None:
-    """Raise unless ``value`` is an int >= ``low``."""
-    if isinstance(value, bool) or not isinstance(value, int | np.integer):
-        raise TypeError(f"{owner}.{name} must be an int, got {type(value).__name__} {value!r}")
-    if value < low:
-        raise ValueError(f"{owner}.{name} must be an int >= {low}, got {value}")
-
-
-def check_float(owner: str, name: str, value, low: float, high: float = math.inf, low_open=False) -> None:
-    """Raise unless ``value`` is a real number in [low, high] (or (low, high] when ``low_open``)."""
-    if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
-        raise TypeError(f"{owner}.{name} must be a number, got {type(value).__name__} {value!r}")
-    too_low = value <= low if low_open else value < low
-    if not math.isfinite(value) or too_low or value > high:
-        interval = f"{'(' if low_open else '['}{low}, {high}]"
-        raise ValueError(f"{owner}.{name} must be a finite number in {interval}, got {value}")
-
-
-def check_env_kwargs(owner: str, env_kwargs) -> None:
-    """Raise unless ``env_kwargs`` is a tuple of (str, JSON-serialisable value) pairs."""
-    pairs_ok = isinstance(env_kwargs, tuple) and all(
-        isinstance(p, tuple) and len(p) == 2 and isinstance(p[0], str) for p in env_kwargs
-    )
-    if not pairs_ok:
-        raise TypeError(
-            f"{owner}.env_kwargs must be a tuple of (name, value) pairs, e.g. (('action_bound', None),), "
-            f"got {env_kwargs!r}"
-        )
-    try:
-        json.dumps(env_kwargs)
-    except TypeError as err:
-        raise TypeError(
-            f"{owner}.env_kwargs values must be JSON-serialisable, got {env_kwargs!r}: {err}"
-        ) from None
+from pglab.validation import check_env_kwargs, check_int, check_real, check_widths
 
 
 def make_env(env_id: str, env_kwargs: tuple = ()) -> gym.Env:
@@ -133,21 +94,18 @@ class PPOConfig:
             check_int(owner, name, getattr(self, name), low)
         check_int(owner, "batch_size", self.batch_size, 2 if self.normalize_advantage else 1)
         check_int(owner, "test_episodes", self.test_episodes, 1)
-        check_float(owner, "learning_rate", self.learning_rate, 0.0, low_open=True)
-        check_float(owner, "gamma", self.gamma, 0.0, 1.0)
-        check_float(owner, "gae_lambda", self.gae_lambda, 0.0, 1.0)
-        check_float(owner, "clip_range", self.clip_range, 0.0, low_open=True)
-        check_float(owner, "ent_coef", self.ent_coef, -math.inf)
-        check_float(owner, "vf_coef", self.vf_coef, 0.0)
-        check_float(owner, "max_grad_norm", self.max_grad_norm, 0.0, low_open=True)
-        check_float(owner, "log_std_init", self.log_std_init, -math.inf)
-        check_float(owner, "adam_eps", self.adam_eps, 0.0, low_open=True)
+        check_real(owner, "learning_rate", self.learning_rate, 0.0, low_open=True)
+        check_real(owner, "gamma", self.gamma, 0.0, 1.0)
+        check_real(owner, "gae_lambda", self.gae_lambda, 0.0, 1.0)
+        check_real(owner, "clip_range", self.clip_range, 0.0, low_open=True)
+        check_real(owner, "ent_coef", self.ent_coef)
+        check_real(owner, "vf_coef", self.vf_coef, 0.0)
+        check_real(owner, "max_grad_norm", self.max_grad_norm, 0.0, low_open=True)
+        check_real(owner, "log_std_init", self.log_std_init)
+        check_real(owner, "adam_eps", self.adam_eps, 0.0, low_open=True)
         if not isinstance(self.normalize_advantage, bool):
             raise TypeError(f"{owner}.normalize_advantage must be a bool, got {self.normalize_advantage!r}")
-        if not isinstance(self.net_arch, tuple) or not all(
-            isinstance(h, int) and not isinstance(h, bool) and h >= 1 for h in self.net_arch
-        ):
-            raise ValueError(f"{owner}.net_arch must be a tuple of positive ints, got {self.net_arch!r}")
+        check_widths(owner, "net_arch", self.net_arch, allow_empty=True)
         if self.normalize_advantage and self.n_steps * self.n_envs < 2:
             raise ValueError(f"{owner}: n_steps * n_envs must be >= 2 to normalise advantages, got 1")
         env = make_env(self.env_id, self.env_kwargs)

@@ -40,6 +40,7 @@ import pglab  # noqa: F401  (registers pglab/ContinuousCartPole-v0)
 from pglab.policies import INIT_SCHEMES, CategoricalMLPPolicy, GaussianMLPPolicy, ValueMLP
 from pglab.results import RunResult, episodes_frame
 from pglab.seeding import eval_seed, seed_everything
+from pglab.validation import check_choice, check_int, check_real, check_widths
 
 BASELINES = ("none", "constant", "standardized", "learned")
 
@@ -68,35 +69,6 @@ def discounted_returns(rewards, gamma: float) -> np.ndarray:
 def standardize(returns: np.ndarray, eps: float) -> np.ndarray:
     """Seed 002's eq. 2: ``(v_t - mean(v)) / (std(v) + eps)`` over one episode (population std, ddof=0)."""
     return (returns - returns.mean()) / (returns.std() + eps)
-
-
-def check_number(owner: str, name: str, value, *, low=None, high=None, low_open=False, integer=False):
-    """Raise TypeError/ValueError naming ``owner.name`` unless ``value`` is a real (int) in the given range."""
-    kind = "an int" if integer else "a real number"
-    numeric = isinstance(value, int) if integer else isinstance(value, (int, float))
-    if isinstance(value, bool) or not numeric:
-        raise TypeError(f"{owner}.{name} must be {kind}, got {value!r} ({type(value).__name__})")
-    if not math.isfinite(value):
-        raise ValueError(f"{owner}.{name} must be finite, got {value!r}")
-    below = value <= low if low_open else value < low if low is not None else False
-    if below or (high is not None and value > high):
-        left = "(" if low_open else "["
-        allowed = f"{left}{'-inf' if low is None else low}, {'inf' if high is None else high}]"
-        raise ValueError(f"{owner}.{name} must be in {allowed}, got {value!r}")
-
-
-def check_hidden(owner: str, name: str, value) -> None:
-    """Hidden layer widths: a non-empty tuple of positive ints."""
-    if not isinstance(value, tuple) or not value:
-        raise TypeError(f"{owner}.{name} must be a non-empty tuple of ints, got {value!r}")
-    for width in value:
-        if isinstance(width, bool) or not isinstance(width, int) or width < 1:
-            raise ValueError(f"{owner}.{name} must contain ints >= 1, got {value!r}")
-
-
-def check_choice(owner: str, name: str, value, allowed: tuple[str, ...]) -> None:
-    if value not in allowed:
-        raise ValueError(f"{owner}.{name} must be one of {allowed}, got {value!r}")
 
 
 def obs_dim(env: gym.Env) -> int:
@@ -195,21 +167,21 @@ class ReinforceConfig:
             raise TypeError(f"{name}.env_id must be a non-empty str, got {self.env_id!r}")
         if self.env_id not in gym.registry:
             raise ValueError(f"{name}.env_id must be a registered gymnasium env id, got {self.env_id!r}")
-        check_number(name, "episodes", self.episodes, low=1, integer=True)
-        check_hidden(name, "hidden", self.hidden)
+        check_int(name, "episodes", self.episodes, low=1)
+        check_widths(name, "hidden", self.hidden)
         check_choice(name, "init", self.init, INIT_SCHEMES)
-        check_number(name, "lr", self.lr, low=0, low_open=True)
-        check_number(name, "gamma", self.gamma, low=0, high=1)
+        check_real(name, "lr", self.lr, low=0, low_open=True)
+        check_real(name, "gamma", self.gamma, low=0, high=1)
         check_choice(name, "baseline", self.baseline, BASELINES)
-        check_number(name, "baseline_value", self.baseline_value)
-        check_number(name, "standardize_eps", self.standardize_eps, low=0)
-        check_number(name, "sigma", self.sigma, low=0, low_open=True)
+        check_real(name, "baseline_value", self.baseline_value)
+        check_real(name, "standardize_eps", self.standardize_eps, low=0)
+        check_real(name, "sigma", self.sigma, low=0, low_open=True)
         if not isinstance(self.learn_sigma, bool):
             raise TypeError(f"{name}.learn_sigma must be a bool, got {self.learn_sigma!r}")
-        check_hidden(name, "value_hidden", self.value_hidden)
+        check_widths(name, "value_hidden", self.value_hidden)
         check_choice(name, "value_init", self.value_init, INIT_SCHEMES)
-        check_number(name, "value_lr", self.value_lr, low=0, low_open=True)
-        check_number(name, "test_episodes", self.test_episodes, low=0, integer=True)
+        check_real(name, "value_lr", self.value_lr, low=0, low_open=True)
+        check_int(name, "test_episodes", self.test_episodes, low=0)
 
     def run(self, seed: int, progress: bool = False) -> RunResult:
         """Train one run from scratch with seed ``seed``, then test it; see the module docstring for the streams."""
@@ -305,18 +277,18 @@ class ReinforceConfig:
                         f"REINFORCE seed {seed}: non-finite parameters after episode {index}"
                     )
 
-    def run_many(self, seeds: list[int]) -> list[RunResult]:
+    def run_many(self, seeds: list[int], progress: bool = False) -> list[RunResult]:
         """``[self.run(s) for s in seeds]``, trained together by the batched engine where it applies."""
         from pglab.algos.batched import run_batched
 
-        return run_batched([(self, s) for s in seeds])
+        return run_batched([(self, s) for s in seeds], progress=progress)
 
     @staticmethod
-    def run_group(pairs: list[tuple[ReinforceConfig, int]]) -> list[RunResult]:
+    def run_group(pairs: list[tuple[ReinforceConfig, int]], progress: bool = False) -> list[RunResult]:
         """Train many ``(config, seed)`` pairs, batching those the engine can run together (see ``run_batched``)."""
         from pglab.algos.batched import run_batched
 
-        return run_batched(pairs)
+        return run_batched(pairs, progress=progress)
 
 
 def seed_002_variants(episodes: int = 50_000) -> dict[str, ReinforceConfig]:

@@ -22,9 +22,10 @@ from stable_baselines3.common.evaluation import evaluate_policy
 from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.vec_env import DummyVecEnv
 
-from pglab.algos.ppo import check_env_kwargs, check_float, check_int, make_env
+from pglab.algos.ppo import make_env
 from pglab.results import RunResult, episodes_frame
 from pglab.seeding import eval_seed, seed_everything
+from pglab.validation import check_env_kwargs, check_int, check_real
 
 
 class EpisodeLogger(BaseCallback):
@@ -176,11 +177,11 @@ class SB3PPOConfig(_SB3Experiment):
     def __post_init__(self) -> None:
         super().__post_init__()
         owner = type(self).__name__
-        check_float(owner, "learning_rate", self.learning_rate, 0.0, low_open=True)
+        check_real(owner, "learning_rate", self.learning_rate, 0.0, low_open=True)
         check_int(owner, "n_steps", self.n_steps, 2)  # SB3 normalises advantages: needs >= 2 samples
         check_int(owner, "batch_size", self.batch_size, 2)
-        check_float(owner, "gamma", self.gamma, 0.0, 1.0)
-        check_float(owner, "gae_lambda", self.gae_lambda, 0.0, 1.0)
+        check_real(owner, "gamma", self.gamma, 0.0, 1.0)
+        check_real(owner, "gae_lambda", self.gae_lambda, 0.0, 1.0)
 
 
 @dataclass(frozen=True)
@@ -210,12 +211,12 @@ class SB3SACConfig(_SB3Experiment):
     def __post_init__(self) -> None:
         super().__post_init__()
         owner = type(self).__name__
-        check_float(owner, "learning_rate", self.learning_rate, 0.0, low_open=True)
+        check_real(owner, "learning_rate", self.learning_rate, 0.0, low_open=True)
         check_int(owner, "buffer_size", self.buffer_size, 1)
         check_int(owner, "learning_starts", self.learning_starts, 0)
         check_int(owner, "batch_size", self.batch_size, 1)
-        check_float(owner, "tau", self.tau, 0.0, 1.0)
-        check_float(owner, "gamma", self.gamma, 0.0, 1.0)
+        check_real(owner, "tau", self.tau, 0.0, 1.0)
+        check_real(owner, "gamma", self.gamma, 0.0, 1.0)
         check_int(owner, "train_freq", self.train_freq, 1)
         check_int(owner, "target_update_interval", self.target_update_interval, 1)
         if not (isinstance(self.gradient_steps, int) and self.gradient_steps == -1):

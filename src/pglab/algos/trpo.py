@@ -51,7 +51,6 @@ from pglab.algos.ddpg import (
     ReplayBuffer,
     adam,
     check_box_env,
-    check_net_arch,
     eval_frame,
     evaluate,
     hard_copy,
@@ -59,9 +58,10 @@ from pglab.algos.ddpg import (
     polyak_update,
     run_summary,
 )
-from pglab.algos.ppo import check_env_kwargs, check_float, check_int, make_env
+from pglab.algos.ppo import make_env
 from pglab.results import RunResult, episodes_frame
 from pglab.seeding import seed_everything
+from pglab.validation import check_choice, check_env_kwargs, check_int, check_real, check_widths
 
 ETAS = ("zero", "one", "conservative", "aggressive")
 
@@ -129,18 +129,22 @@ class TRPOConfig:
             ("eval_episodes", 1),
         ]:
             check_int(owner, name, getattr(self, name), low)
-        check_float(owner, "gamma", self.gamma, 0.0, 1.0)
-        check_float(owner, "gae_lambda", self.gae_lambda, 0.0, 1.0)
-        check_float(owner, "target_kl", self.target_kl, 0.0, low_open=True)
-        check_float(owner, "cg_damping", self.cg_damping, 0.0)
-        check_float(
-            owner, "line_search_shrinking_factor", self.line_search_shrinking_factor, 0.0, 1.0, low_open=True
+        check_real(owner, "gamma", self.gamma, 0.0, 1.0)
+        check_real(owner, "gae_lambda", self.gae_lambda, 0.0, 1.0)
+        check_real(owner, "target_kl", self.target_kl, 0.0, low_open=True)
+        check_real(owner, "cg_damping", self.cg_damping, 0.0)
+        check_real(
+            owner,
+            "line_search_shrinking_factor",
+            self.line_search_shrinking_factor,
+            0.0,
+            1.0,
+            low_open=True,
+            high_open=True,
         )
-        if self.line_search_shrinking_factor == 1.0:
-            raise ValueError(f"{owner}.line_search_shrinking_factor must be in (0, 1), got 1.0")
-        check_float(owner, "learning_rate", self.learning_rate, 0.0, low_open=True)
-        check_float(owner, "log_std_init", self.log_std_init, -math.inf)
-        check_net_arch(owner, "net_arch", self.net_arch)
+        check_real(owner, "learning_rate", self.learning_rate, 0.0, low_open=True)
+        check_real(owner, "log_std_init", self.log_std_init)
+        check_widths(owner, "net_arch", self.net_arch)
         if not isinstance(self.normalize_advantage, bool):
             raise TypeError(f"{owner}.normalize_advantage must be a bool, got {self.normalize_advantage!r}")
         env = make_env(self.env_id, self.env_kwargs)
@@ -184,13 +188,12 @@ class QPropConfig(TRPOConfig):
     def __post_init__(self) -> None:
         super().__post_init__()
         owner = type(self).__name__
-        if self.eta not in ETAS:
-            raise ValueError(f"{owner}.eta must be one of {ETAS}, got {self.eta!r}")
-        check_net_arch(owner, "critic_net_arch", self.critic_net_arch)
-        check_float(owner, "critic_learning_rate", self.critic_learning_rate, 0.0, low_open=True)
+        check_choice(owner, "eta", self.eta, ETAS)
+        check_widths(owner, "critic_net_arch", self.critic_net_arch)
+        check_real(owner, "critic_learning_rate", self.critic_learning_rate, 0.0, low_open=True)
         check_int(owner, "critic_batch_size", self.critic_batch_size, 1)
-        check_float(owner, "critic_tau", self.critic_tau, 0.0, 1.0, low_open=True)
-        check_float(owner, "critic_updates_ratio", self.critic_updates_ratio, 0.0)
+        check_real(owner, "critic_tau", self.critic_tau, 0.0, 1.0, low_open=True)
+        check_real(owner, "critic_updates_ratio", self.critic_updates_ratio, 0.0)
         check_int(owner, "critic_learning_starts", self.critic_learning_starts, 1)
         check_int(owner, "replay_size", self.replay_size, 1)
 

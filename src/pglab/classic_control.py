@@ -1,0 +1,159 @@
+"""Seed 004's comparison: REINFORCE with a learned baseline, one-step actor-critic and PPO on classic control.
+
+The three algorithms are pglab's (:mod:`pglab.algos.reinforce`, :mod:`pglab.algos.actor_critic`,
+:mod:`pglab.algos.ppo`) with the hyperparameters of seed 004's code where the reference records them
+(``reference/lab_setups.md`` §2); :func:`seed_004_configs` builds them for one environment and a budget.
+The figure helpers turn a sweep's episodes table into the numbers seed 004 talks about: the episode at which
+a run first "learns" (its 10-episode moving average reaches the env's gymnasium ``reward_threshold``), the
+wall-clock it took to get there, and how much the runs spread. Nothing here trains anything.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import gymnasium as gym
+import numpy as np
+import pandas as pd
+
+from pglab.algos.actor_critic import ActorCriticConfig
+from pglab.algos.ppo import PPOConfig
+from pglab.algos.reinforce import ReinforceConfig
+
+REINFORCE = "REINFORCE + baseline"
+ACTOR_CRITIC = "one-step actor-critic"
+PPO = "PPO"
+ALGORITHMS = (REINFORCE, ACTOR_CRITIC, PPO)
+
+#: Seed 004's environments (LunarLander-v2 is LunarLander-v3 in gymnasium 1.x; ``v2`` raises DeprecatedEnv).
+ENVIRONMENTS = {"CartPole": "CartPole-v1", "Acrobot": "Acrobot-v1", "LunarLander": "LunarLander-v3"}
+
+
+@dataclass(frozen=True)
+class Budget:
+    """Training budget of one environment: episodes for REINFORCE and actor-critic, env steps for PPO."""
+
+    reinforce_episodes: int
+    actor_critic_episodes: int
+    ppo_timesteps: int
+
+
+#: Seed 004's own budgets (reference §2.1-2.3): REINFORCE's fixed grid budget of 3,000 episodes (30,000 on
+#: LunarLander), actor-critic's 700 / 250 / 5,000 episodes, PPO's 100k / 100k / 2.048M steps.
+SEED_004_BUDGETS = {
+    "CartPole": Budget(3_000, 700, 100_000),
+    "Acrobot": Budget(3_000, 250, 100_000),
+    "LunarLander": Budget(30_000, 5_000, 2_048_000),
+}
+
+
+def reward_threshold(env_name: str) -> float:
+    """The env's gymnasium ``reward_threshold`` ("solved"): CartPole-v1 475, Acrobot-v1 -100, LunarLander 200."""
+    return float(gym.spec(_env_id(env_name)).reward_threshold)
+
+
+def _env_id(env_name: str) -> str:
+    if env_name not in ENVIRONMENTS:
+        raise ValueError(
+            f"unknown seed 004 environment {env_name!r}: must be one of {', '.join(ENVIRONMENTS)}"
+        )
+    return ENVIRONMENTS[env_name]
+
+
+def seed_004_configs(env_name: str, budget: Budget, test_episodes: int = 100) -> dict[str, object]:
+    """The three algorithms of seed 004 on ``env_name`` ({CartPole, Acrobot, LunarLander}) with ``budget``.
+
+    REINFORCE (§2.1): softmax policy, learned state-value baseline, one update per episode, no γ^t factor;
+    CartPole 4-128-64-2 policy with the 4-64-1 value net as coded, lr 1e-3 / 1e-2; Acrobot 256-128-64 nets,
+    lr 1e-3 / 1e-2 (the paper's table); LunarLander 256-128-64 nets, lr 1e-4 for both. Actor-critic (§2.2):
+    128-64 nets, lr 1e-4 / 1e-3, γ = 0.99, the I <- γI factor on CartPole and Acrobot only, truncation treated
+    as terminal. PPO (§2.3) is pglab's PPO with seed 004's rollout and update sizes (see the notebook for the
+    remaining differences: one shared Adam at the policy's lr 1e-3, tanh units, GAE with λ = 1).
+    """
+    env_id = _env_id(env_name)
+    lunar = env_name == "LunarLander"
+    wide = (256, 128, 64)
+    reinforce = ReinforceConfig(
+        env_id=env_id,
+        episodes=budget.reinforce_episodes,
+        hidden=(128, 64) if env_name == "CartPole" else wide,
+        init="uniform",
+        lr=1e-4 if lunar else 1e-3,
+        gamma=0.99,
+        baseline="learned",
+        value_hidden=(64,) if env_name == "CartPole" else wide,
+        value_lr=1e-4 if lunar else 1e-2,
+        test_episodes=test_episodes,
+    )
+    actor_critic = ActorCriticConfig(
+        env_id=env_id,
+        episodes=budget.actor_critic_episodes,
+        discount_updates=not lunar,
+        test_episodes=test_episodes,
+    )
+    ppo = PPOConfig(
+        env_id=env_id,
+        total_timesteps=budget.ppo_timesteps,
+        n_steps=16_384 if lunar else 2_000,
+        batch_size=32 if env_name == "CartPole" else 256,
+        n_epochs=10,
+        learning_rate=1e-3,
+        gamma=0.99,
+        gae_lambda=1.0,
+        clip_range=0.2,
+        ent_coef=0.01,
+        max_grad_norm=1e9,  # seed 004 clips no gradient; PPOConfig needs a finite bound
+        net_arch=(128, 64),
+        test_episodes=test_episodes,
+    )
+    return {REINFORCE: reinforce, ACTOR_CRITIC: actor_critic, PPO: ppo}
+
+
+def episodes_to_threshold(episodes: pd.DataFrame, threshold: float, window: int = 10) -> pd.DataFrame:
+    """Per run (variant, seed): the first episode whose trailing ``window``-episode mean return is >= threshold.
+
+    Columns: ``variant, seed, episode`` (1-based count of episodes trained; NaN if never reached),
+    ``wall_s`` (training wall-clock at that episode; NaN if never), ``reached`` (bool) and ``episodes`` (the
+    run's budget). The moving average is seed 004's 10-episode one (reference §2.4).
+    """
+    if isinstance(window, bool) or not isinstance(window, int) or window < 1:
+        raise ValueError(f"episodes_to_threshold: window must be an int >= 1, got {window!r}")
+    if not math.isfinite(threshold):
+        raise ValueError(f"episodes_to_threshold: threshold must be finite, got {threshold!r}")
+    missing = [c for c in ("variant", "seed", "episode", "return", "wall_s") if c not in episodes.columns]
+    if missing:
+        raise ValueError(f"episodes_to_threshold: the table lacks columns {missing}")
+    rows = []
+    for (variant, seed), run in episodes.groupby(["variant", "seed"], sort=False):
+        run = run.sort_values("episode")
+        average = run["return"].rolling(window, min_periods=window).mean().to_numpy()
+        hits = np.flatnonzero(average >= threshold)
+        first = int(hits[0]) if len(hits) else None
+        rows.append(
+            {
+                "variant": variant,
+                "seed": seed,
+                "episode": np.nan if first is None else float(first + 1),
+                "wall_s": np.nan if first is None else float(run["wall_s"].iloc[first]),
+                "reached": first is not None,
+                "episodes": len(run),
+            }
+        )
+    return pd.DataFrame(rows)
+
+
+def median_or_never(values: pd.Series) -> float:
+    """Median over runs counting a run that never reached the threshold as infinitely late (NaN -> inf)."""
+    return float(np.median(values.fillna(np.inf).to_numpy()))
+
+
+def run_spread(episodes: pd.DataFrame, window: int = 10) -> pd.Series:
+    """Per variant: the across-run standard deviation (ddof 0, seed 004's band) of the ``window``-episode moving
+    average, averaged over the episodes every run has; the "variance" seed 004's figures show."""
+    spreads = {}
+    for variant, part in episodes.groupby("variant", sort=False):
+        curves = part.pivot_table(index="episode", columns="seed", values="return").dropna()
+        smooth = curves.rolling(window, min_periods=window).mean().dropna()
+        spreads[variant] = float(smooth.std(axis=1, ddof=0).mean())
+    return pd.Series(spreads, name="across-run SD")

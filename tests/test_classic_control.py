@@ -1,0 +1,66 @@
+"""Seed 004's configs and figure numbers: thresholds from gymnasium, first-learning episodes, run spread."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from pglab.classic_control import (
+    ACTOR_CRITIC,
+    PPO,
+    REINFORCE,
+    SEED_004_BUDGETS,
+    episodes_to_threshold,
+    median_or_never,
+    reward_threshold,
+    run_spread,
+    seed_004_configs,
+)
+
+
+def _table(returns_by_run: dict[tuple[str, int], list[float]]) -> pd.DataFrame:
+    rows = [
+        {"variant": v, "seed": s, "episode": i, "return": r, "wall_s": 0.5 * (i + 1)}
+        for (v, s), returns in returns_by_run.items()
+        for i, r in enumerate(returns)
+    ]
+    return pd.DataFrame(rows)
+
+
+def test_thresholds_are_gymnasiums_solved_values():
+    assert [reward_threshold(e) for e in ("CartPole", "Acrobot", "LunarLander")] == [475.0, -100.0, 200.0]
+    with pytest.raises(ValueError, match="'Pong'.*CartPole, Acrobot, LunarLander"):
+        reward_threshold("Pong")
+
+
+def test_first_episode_of_the_moving_average_reaching_the_threshold():
+    table = _table({("a", 0): [0, 10, 10, 0, 10, 10], ("a", 1): [0, 0, 0, 0, 0, 0], ("b", 0): [10, 10]})
+    out = episodes_to_threshold(table, threshold=10.0, window=2).set_index(["variant", "seed"])
+    # run (a, 0): the 2-episode means are -, 5, 10, 5, 5, 10 -> first reached at the 3rd episode (t = 1.5 s)
+    assert out.loc[("a", 0), "episode"] == 3 and out.loc[("a", 0), "wall_s"] == 1.5
+    assert not out.loc[("a", 1), "reached"] and np.isnan(out.loc[("a", 1), "episode"])
+    assert out.loc[("b", 0), "episode"] == 2 and out.loc[("b", 0), "episodes"] == 2
+    assert median_or_never(out["episode"]) == 3.0  # (2, 3, never)
+    assert median_or_never(pd.Series([np.nan, np.nan, 4.0])) == np.inf
+    with pytest.raises(ValueError, match="window must be an int >= 1, got 0"):
+        episodes_to_threshold(table, 10.0, window=0)
+
+
+def test_run_spread_is_the_across_run_sd_of_the_moving_average():
+    table = _table(
+        {("a", 0): [0, 2, 4, 6], ("a", 1): [2, 4, 6, 8], ("b", 0): [1, 1, 1, 1], ("b", 1): [1, 1, 1, 1]}
+    )
+    spread = run_spread(table, window=2)
+    # the two runs of "a" differ by 2 at every episode, so their moving averages differ by 2: SD (ddof 0) = 1
+    assert spread["a"] == pytest.approx(1.0) and spread["b"] == 0.0
+
+
+@pytest.mark.parametrize("env_name", ["CartPole", "Acrobot", "LunarLander"])
+def test_configs_follow_seed_004_and_build_on_every_env(env_name):
+    configs = seed_004_configs(env_name, SEED_004_BUDGETS[env_name])
+    assert list(configs) == [REINFORCE, ACTOR_CRITIC, PPO]
+    reinforce, actor_critic, ppo = configs.values()
+    assert reinforce.baseline == "learned" and reinforce.gamma == actor_critic.gamma == ppo.gamma == 0.99
+    assert actor_critic.discount_updates == (env_name != "LunarLander")  # seed 004 drops I on LunarLander
+    assert ppo.batch_size == (32 if env_name == "CartPole" else 256) and ppo.ent_coef == 0.01
