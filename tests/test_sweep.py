@@ -112,6 +112,59 @@ def test_killed_sweep_resumes_with_only_unfinished_runs(tmp_path):
     assert sorted(retrained) == sorted(set(range(8)) - stored_seeds)
 
 
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="the parent-death signal is Linux's prctl")
+def test_pool_workers_die_with_a_killed_sweep(tmp_path):
+    """SIGKILL only the sweep's own process: its pool workers must not go on training orphaned runs."""
+    script = textwrap.dedent(f"""
+        import sys
+        sys.path.insert(0, {str(Path(__file__).parent)!r})
+        from toy_configs import CountingConfig
+        from pglab.store import ResultStore
+        from pglab.sweep import run_sweep
+        if __name__ == "__main__":
+            run_sweep({{"slow": CountingConfig(log={str(tmp_path / "log")!r}, sleep_s=30)}}, [0, 1],
+                      store=ResultStore({str(tmp_path / "store")!r}), workers=2, progress=False)
+    """)
+    (tmp_path / "sweep.py").write_text(script)
+    proc = subprocess.Popen([sys.executable, str(tmp_path / "sweep.py")], stderr=subprocess.PIPE, text=True)
+
+    def children() -> set[int]:
+        found = set()
+        for stat in Path("/proc").glob("[0-9]*/stat"):
+            try:
+                fields = stat.read_text().rsplit(")", 1)[1].split()
+            except OSError:
+                continue
+            if int(fields[1]) == proc.pid and "spawn_main" in (stat.parent / "cmdline").read_text():
+                found.add(int(stat.parent.name))
+        return found
+
+    deadline = time.monotonic() + 60
+    while len(workers := children()) < 2:
+        assert proc.poll() is None, f"the sweep ended early: {proc.stderr.read()}"
+        assert time.monotonic() < deadline, "the sweep started no 2 workers within 60 s"
+        time.sleep(0.1)
+    time.sleep(2)  # let the workers run their initializer
+    proc.kill()  # the sweep only, not its process group
+    proc.wait()
+
+    def running(pid: int) -> bool:  # a zombie (state Z) has already exited
+        try:
+            return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"
+        except OSError:
+            return False
+
+    deadline = time.monotonic() + 20
+    try:
+        while alive := sorted(pid for pid in workers if running(pid)):
+            assert time.monotonic() < deadline, f"pool workers {alive} outlived the killed sweep"
+            time.sleep(0.1)
+    finally:
+        for pid in workers:  # never leave orphans behind, even when the assertion fails
+            if running(pid):
+                os.kill(pid, signal.SIGKILL)
+
+
 def test_bad_sweep_arguments_are_clear_errors(tmp_path):
     config = CountingConfig(log=str(tmp_path / "log"))
     with pytest.raises(ValueError, match="at least one config"):

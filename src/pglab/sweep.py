@@ -12,8 +12,11 @@ torch thread per worker); any object with the same ``submit`` contract (e.g. a D
 
 from __future__ import annotations
 
+import ctypes
 import multiprocessing
 import os
+import signal
+import sys
 import time
 from collections.abc import Mapping, Sequence
 from concurrent.futures import Executor, Future, ProcessPoolExecutor, as_completed
@@ -25,6 +28,8 @@ from tqdm.auto import tqdm
 
 from pglab.results import RunResult
 from pglab.store import ResultStore
+
+_PR_SET_PDEATHSIG = 1  # linux/prctl.h
 
 
 @dataclass
@@ -69,6 +74,20 @@ def _init_worker() -> None:
 
     torch.set_num_threads(1)
     os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+
+def _init_pool_worker(parent: int) -> None:
+    """A pool worker: one torch thread, and on Linux it dies with the sweep's process.
+
+    Without this, killing the sweep (``kill <pid>``, a closed notebook kernel) leaves its workers training
+    orphaned runs on every core. The kernel's parent-death signal covers every way the parent can die.
+    """
+    _init_worker()
+    if sys.platform.startswith("linux"):
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(_PR_SET_PDEATHSIG, signal.SIGTERM)
+        if os.getppid() != parent:  # the parent died before the signal was armed
+            os._exit(1)
 
 
 def _train_and_store(
@@ -184,7 +203,12 @@ def run_sweep(
             executor = _InlineExecutor()
         else:
             ctx = multiprocessing.get_context("spawn")
-            own_pool = ProcessPoolExecutor(min(workers, len(tasks)), mp_context=ctx, initializer=_init_worker)
+            own_pool = ProcessPoolExecutor(
+                min(workers, len(tasks)),
+                mp_context=ctx,
+                initializer=_init_pool_worker,
+                initargs=(os.getpid(),),
+            )
             executor = own_pool
     bar = tqdm(total=len(seeds) * len(configs), initial=len(result.runs), desc=desc, disable=not progress)
     try:
