@@ -269,6 +269,12 @@ claims
 # episode (the library tests also check parameters to 1e-5). At default scale the sweep of 150 runs took
 # ~2.5 minutes of wall-clock on the loaded 2-core machine (about 1–2 s per run, charged by env steps; runs
 # that learn take longer because their episodes are longer), and the whole notebook ~3 minutes. The paper
-# scale (150 runs × 50,000 episodes) is projected above from the measured cost per env step and each run's
-# last 100 episode lengths; it is a lower bound if runs keep improving (episodes get longer, up to 500 steps)
-# and was not run here.
+# scale projected above (from the measured cost per env step and each run's last 100 episode lengths) is a
+# lower bound, since runs keep improving and their episodes get longer.
+#
+# Paper scale (150 runs × 50,000 episodes, `PGLAB_SCALE=paper`) was run once on this 2-core machine
+# (2026-12-13): the sweep took 33.4 minutes of wall-clock, of which the first ~18 minutes shared both cores
+# with two stray worker processes of an earlier, killed attempt; the busier of the two worker processes used
+# 23.9 minutes of CPU, which is what the sweep takes on an otherwise idle machine. Its figures, tables and
+# claims are in `figures/paper/robot_learning_002/` and `report/paper/`; the claims table of a paper-scale
+# build gives the measured values at 50,000 episodes with the document's 500-episode window.
