@@ -57,7 +57,8 @@ from pglab.classic_control import (
     median_or_never,
     reward_threshold,
     run_spread,
-    seed_004_configs,
+    sweep_configs,
+    with_env_and_algorithm,
 )
 from pglab.plots import bar_chart, learning_curve
 from pglab.sweep import run_sweep
@@ -72,18 +73,11 @@ ENVS = list(BUDGETS)
 # One sweep trains every (env, algorithm, seed) not yet in the results store, spread over the worker processes.
 
 # %%
-configs = {
-    f"{env} | {algo}": config
-    for env in ENVS
-    for algo, config in seed_004_configs(env, BUDGETS[env], TEST_EPISODES).items()
-}
 t0 = time.perf_counter()
-sweep = run_sweep(configs, range(RUNS), workers=WORKERS, progress=False, desc="seed 004")
+sweep = run_sweep(sweep_configs(BUDGETS, TEST_EPISODES), range(RUNS), workers=WORKERS, progress=False)
 print(f"{len(sweep.runs)} runs, {sweep.trained} trained now, sweep took {time.perf_counter() - t0:.0f} s")
-episodes = sweep.episodes
-episodes[["env", "algorithm"]] = episodes["variant"].str.split(" | ", regex=False, expand=True)
-scalars = sweep.scalars
-scalars[["env", "algorithm"]] = scalars["variant"].str.split(" | ", regex=False, expand=True)
+episodes = with_env_and_algorithm(sweep.episodes)
+scalars = with_env_and_algorithm(sweep.scalars)
 
 # %% [markdown]
 # ## Learning curves (seed 004 Figs. 2, 4, 6–12)
@@ -118,12 +112,13 @@ for env in ENVS:
 # %%
 learned = pd.concat(
     [
-        episodes_to_threshold(episodes[episodes["env"] == env], reward_threshold(env), WINDOW).assign(env=env)
+        with_env_and_algorithm(
+            episodes_to_threshold(episodes[episodes["env"] == env], reward_threshold(env), WINDOW)
+        )
         for env in ENVS
     ],
     ignore_index=True,
 )
-learned["algorithm"] = learned["variant"].str.split(" | ", regex=False).str[1]
 reached = learned[learned["reached"]]
 for env in ENVS:
     if not (reached["env"] == env).any():

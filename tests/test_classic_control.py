@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pandas as pd
 import pytest
 
 from pglab.classic_control import (
     ACTOR_CRITIC,
+    ALGORITHMS,
     PPO,
     REINFORCE,
     SEED_004_BUDGETS,
@@ -64,3 +67,16 @@ def test_configs_follow_seed_004_and_build_on_every_env(env_name):
     assert reinforce.baseline == "learned" and reinforce.gamma == actor_critic.gamma == ppo.gamma == 0.99
     assert actor_critic.discount_updates == (env_name != "LunarLander")  # seed 004 drops I on LunarLander
     assert ppo.batch_size == (32 if env_name == "CartPole" else 256) and ppo.ent_coef == 0.01
+
+
+def test_sweep_labels_split_back_into_env_and_algorithm():
+    from pglab.classic_control import Budget, sweep_configs, with_env_and_algorithm
+
+    configs = sweep_configs({"CartPole": Budget(1, 1, 100), "Acrobot": Budget(1, 1, 100)}, test_episodes=1)
+    assert len(configs) == 6 and configs["Acrobot | PPO"].env_id == "Acrobot-v1"
+    split = with_env_and_algorithm(pd.DataFrame({"variant": list(configs)}))
+    assert list(zip(split["env"], split["algorithm"], strict=True))[:3] == [
+        ("CartPole", a) for a in ALGORITHMS
+    ]
+    with pytest.raises(ValueError, match=re.escape("must read '<env> | <algorithm>', got 'PPO'")):
+        with_env_and_algorithm(pd.DataFrame({"variant": ["PPO"]}))

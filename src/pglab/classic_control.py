@@ -25,6 +25,7 @@ REINFORCE = "REINFORCE + baseline"
 ACTOR_CRITIC = "one-step actor-critic"
 PPO = "PPO"
 ALGORITHMS = (REINFORCE, ACTOR_CRITIC, PPO)
+LABEL_SEPARATOR = " | "
 
 #: Seed 004's environments (LunarLander-v2 is LunarLander-v3 in gymnasium 1.x; ``v2`` raises DeprecatedEnv).
 ENVIRONMENTS = {"CartPole": "CartPole-v1", "Acrobot": "Acrobot-v1", "LunarLander": "LunarLander-v3"}
@@ -108,6 +109,25 @@ def seed_004_configs(env_name: str, budget: Budget, test_episodes: int = 100) ->
         test_episodes=test_episodes,
     )
     return {REINFORCE: reinforce, ACTOR_CRITIC: actor_critic, PPO: ppo}
+
+
+def sweep_configs(budgets: dict[str, Budget], test_episodes: int = 100) -> dict[str, object]:
+    """Every (env, algorithm) of ``budgets`` as one ``run_sweep`` mapping, labelled ``"<env> | <algorithm>"``."""
+    return {
+        f"{env}{LABEL_SEPARATOR}{algo}": config
+        for env, budget in budgets.items()
+        for algo, config in seed_004_configs(env, budget, test_episodes).items()
+    }
+
+
+def with_env_and_algorithm(frame: pd.DataFrame) -> pd.DataFrame:
+    """``frame`` with ``env`` and ``algorithm`` columns split off its :func:`sweep_configs` ``variant`` labels."""
+    parts = frame["variant"].str.split(LABEL_SEPARATOR, regex=False, expand=True)
+    if parts.shape[1] != 2:
+        raise ValueError(
+            f"variant labels must read '<env>{LABEL_SEPARATOR}<algorithm>', got {frame['variant'].iloc[0]!r}"
+        )
+    return frame.assign(env=parts[0], algorithm=parts[1])
 
 
 def episodes_to_threshold(episodes: pd.DataFrame, threshold: float, window: int = 10) -> pd.DataFrame:
