@@ -128,8 +128,8 @@ for env in ENVS:
         bar_chart(
             reached[reached["env"] == env],
             out / f"{'episodes' if column == 'episode' else 'time'}_to_solved_{env.lower()}",
-            title=f"seed 004: {env}, {what} until the {WINDOW}-episode average reaches "
-            f"{reward_threshold(env):g} (runs that reached it)",
+            title=f"seed 004, {env}: {what} until solved\n({WINDOW}-episode average ≥ "
+            f"{reward_threshold(env):g}; runs that got there)",
             x="algorithm",
             y=column,
             ylabel=what,
@@ -317,5 +317,18 @@ claims
 #   minibatches 32 / 256, entropy bonus 0.01, per-minibatch advantage normalisation and no gradient clipping
 #   are seed 004's.
 # - Actor-critic treats a time-limit truncation as terminal (V(S') = 0), as seed 004's code does; at the
-#   500-step CartPole cap this biases the critic and is a plausible cause of the collapses seen in some runs
-#   after they reach 500 (the reference notes 2 of 5 of seed 004's own runs collapse by episode 700).
+#   500-step CartPole cap this biases the critic, a plausible cause of runs collapsing after they reach 500
+#   (the reference notes that 2 of 5 of seed 004's own runs collapse by episode 700).
+#
+# What the default-scale build measured (2026-12-13; the claims table of each build has its own values):
+# reproduced — REINFORCE with a baseline learns CartPole in every run and Acrobot in only some (4 of 5; seed
+# 004: 3 of 5); actor-critic learns CartPole in fewer episodes than REINFORCE (median 231 vs 335) and learns
+# Acrobot fastest by far (median 34 episodes); PPO learns CartPole fastest (215) with the smallest spread; so
+# "actor-critic best on Acrobot, PPO best on CartPole" holds. Not reproduced — actor-critic's CartPole rewards
+# are *more* spread than REINFORCE's, not less (across-run SD 77 vs 39: every actor-critic run reaches 500 and
+# then falls back, one for good — its last 10 episodes average 9 — and the others to 10-episode averages of
+# 47–181 before recovering; this is the drop of its mean curve after episode ~370); and on Acrobot pglab's PPO is
+# the slowest of the three (median 358 episodes, 3 of 5 runs solved within 100k steps; seed 004: about 500
+# episodes, between the other two), so it also needs more wall-clock than actor-critic to get there (58 s vs
+# 7 s), the opposite of seed 004's "considerably less training time". Our PPO differs from seed 004's (list
+# above), so the Acrobot result is about this PPO at seed 004's settings, not about PPO in general.
