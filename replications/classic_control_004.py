@@ -264,26 +264,27 @@ claims.check(
         (a == ACTOR_CRITIC) == (env == "Acrobot") and a in (ACTOR_CRITIC, PPO) for env, a in ranking.items()
     ),
 )
-if "LunarLander" in ENVS:
-    lunar = episodes_solved("LunarLander")
-    claims.check(
-        "ppo_lunar_1000_vs_ac_5000",
-        source="seed 004 Sec. 5.4, Figs. 9, 12",
-        statement="PPO lands LunarLander in about 1,000 episodes, actor-critic needs about 5,000",
-        expected="median episode reaching 200: PPO ≤ 1,000 < actor-critic",
-        measured=lunar,
-        holds=bool(lunar[PPO] <= 1_000 < lunar[ACTOR_CRITIC]),
-        min_scale="paper",
-    )
-    claims.check(
-        "reinforce_lunar_learns",
-        source="seed 004 Sec. 3.5, Figs. 5–6",
-        statement="REINFORCE with a baseline learns to land within 30,000 episodes",
-        expected="most runs' 10-episode average reaches 200",
-        measured=f"{int(row('LunarLander', REINFORCE)['runs_solved'])}/{RUNS} runs",
-        holds=bool(row("LunarLander", REINFORCE)["runs_solved"] > RUNS / 2),
-        min_scale="paper",
-    )
+trained_lunar = "LunarLander" in ENVS  # only at paper scale; otherwise both claims are "not checked"
+lunar = episodes_solved("LunarLander") if trained_lunar else "not trained at this scale"
+claims.check(
+    "ppo_lunar_1000_vs_ac_5000",
+    source="seed 004 Sec. 5.4, Figs. 9, 12",
+    statement="PPO lands LunarLander in about 1,000 episodes, actor-critic needs about 5,000",
+    expected="median episode reaching 200: PPO ≤ 1,000 < actor-critic",
+    measured=lunar,
+    holds=bool(lunar[PPO] <= 1_000 < lunar[ACTOR_CRITIC]) if trained_lunar else None,
+    min_scale="paper",
+)
+lunar_reinforce = row("LunarLander", REINFORCE)["runs_solved"] if trained_lunar else None
+claims.check(
+    "reinforce_lunar_learns",
+    source="seed 004 Sec. 3.5, Figs. 5–6",
+    statement="REINFORCE with a baseline learns to land within 30,000 episodes",
+    expected="most runs' 10-episode average reaches 200",
+    measured=f"{int(lunar_reinforce)}/{RUNS} runs" if trained_lunar else "not trained at this scale",
+    holds=bool(lunar_reinforce > RUNS / 2) if trained_lunar else None,
+    min_scale="paper",
+)
 claims.write(out)
 claims
 
