@@ -272,9 +272,11 @@ claims
 # scale projected above (from the measured cost per env step and each run's last 100 episode lengths) is a
 # lower bound, since runs keep improving and their episodes get longer.
 #
-# Paper scale (150 runs × 50,000 episodes, `PGLAB_SCALE=paper`) was run once on this 2-core machine
-# (2026-12-13): the sweep took 33.4 minutes of wall-clock, of which the first ~18 minutes shared both cores
-# with two stray worker processes of an earlier, killed attempt; the busier of the two worker processes used
-# 23.9 minutes of CPU, which is what the sweep takes on an otherwise idle machine. Its figures, tables and
+# Paper scale (150 runs × 50,000 episodes, 1.66 × 10⁹ env steps, `PGLAB_SCALE=paper`) was run twice on this
+# 2-core machine (2026-12-13): on an otherwise idle machine the sweep took **21.9 minutes** of wall-clock (the
+# first attempt took 33.4 minutes while sharing the cores with two stray processes), and the two sweeps gave
+# identical episode returns and test returns in all 150 runs. The lab's starter-style loop (3,830 env steps
+# per second per core, `benchmarks/reinforce_throughput.py`) would need about 60 hours on both cores for the
+# same steps. Its figures, tables and
 # claims are in `figures/paper/robot_learning_002/` and `report/paper/`; the claims table of a paper-scale
 # build gives the measured values at 50,000 episodes with the document's 500-episode window.
