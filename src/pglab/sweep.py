@@ -80,7 +80,8 @@ def _init_pool_worker(parent: int) -> None:
     """A pool worker: one torch thread, and on Linux it dies with the sweep's process.
 
     Without this, killing the sweep (``kill <pid>``, a closed notebook kernel) leaves its workers training
-    orphaned runs on every core. The kernel's parent-death signal covers every way the parent can die.
+    orphaned runs on every core. Linux's parent-death signal (``prctl(PR_SET_PDEATHSIG)``) fires however the
+    sweep's process ends, SIGKILL included.
     """
     _init_worker()
     if sys.platform.startswith("linux"):
