@@ -27,7 +27,7 @@ report: setup
 	$(PY) -m pglab.report --scale $(SCALE)
 
 sync: setup
-	$(VENV)/bin/jupytext --to ipynb $(NOTEBOOKS)
+	$(VENV)/bin/jupytext --update --to ipynb $(NOTEBOOKS)
 
 lint: setup
 	$(VENV)/bin/ruff check src tests benchmarks labs replications

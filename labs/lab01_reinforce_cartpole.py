@@ -61,7 +61,7 @@ from pglab.algos.reinforce import ReinforceConfig, discounted_returns, standardi
 from pglab.algos.sb3 import SB3PPOConfig
 from pglab.claims import Claims
 from pglab.envs.cartpole import ContinuousCartPoleEnv
-from pglab.labkit import (
+from pglab.analysis.lab01_reinforce_cartpole import (
     best_constant_baseline,
     initial_policy,
     rollouts,

@@ -18,7 +18,7 @@
 # comparison of Sec. 6), on gymnasium's CartPole-v1, Acrobot-v1 and LunarLander-v3 (seed 004's LunarLander-v2
 # is v3 in gymnasium 1.x). All policies are softmax over the discrete actions.
 #
-# The algorithms are pglab's (`pglab.classic_control.seed_004_configs`), with seed 004's network sizes,
+# The algorithms are pglab's (`pglab.analysis.classic_control_004.seed_004_configs`), with seed 004's network sizes,
 # learning rates, discount and budgets as its code has them (reference `lab_setups.md` §2; where the paper's
 # text and its code differ, the code is used and the discussion says so). "Learned" means what seed 004's
 # figures show: a run's 10-episode moving average reaches the env's gymnasium `reward_threshold` (CartPole 475,
@@ -26,7 +26,7 @@
 # LunarLander (millions of steps per run) is trained only at paper scale.
 
 # %% tags=["parameters"]
-from pglab.classic_control import SEED_004_BUDGETS, Budget
+from pglab.analysis.classic_control_004 import SEED_004_BUDGETS, Budget
 from pglab.experiment import figure_dir, scaled
 
 RUNS = scaled(smoke=1, default=5, paper=5)  # runs per algorithm and env (seed 004: 5; its Fig. 2 uses 10)
@@ -48,7 +48,7 @@ import pandas as pd
 import torch
 
 from pglab.claims import Claims
-from pglab.classic_control import (
+from pglab.analysis.classic_control_004 import (
     ACTOR_CRITIC,
     ALGORITHMS,
     PPO,

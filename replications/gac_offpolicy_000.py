@@ -75,7 +75,7 @@ from IPython.display import display
 from pglab.algos.offpolicy import GACConfig, OffPACConfig, QLearningConfig
 from pglab.algos.offpolicy_control import figure5_configs, figure6_configs
 from pglab.claims import Claims
-from pglab.offpolicy_figures import (
+from pglab.analysis.gac_offpolicy_000 import (
     ABSORBED,
     Panel,
     bias_vs_epsilon,

@@ -29,7 +29,7 @@
 #
 # Wall-clock is training time per run. REINFORCE runs are trained by pglab's batched engine, many runs in
 # lockstep in one process, so a run has no clock of its own: it is charged the engine's measured cost per env
-# step (summed batch time over summed env steps) times its own env steps (`pglab.sb3_figures`).
+# step (summed batch time over summed env steps) times its own env steps (`pglab.analysis.ppo_vs_sac_002`).
 
 # %% tags=["parameters"]
 from pglab.experiment import figure_dir, scaled
@@ -61,7 +61,7 @@ from pglab.algos.reinforce import seed_002_variants
 from pglab.algos.sb3 import SB3PPOConfig, SB3SACConfig
 from pglab.claims import Claims
 from pglab.plots import bar_chart, learning_curve, scatter_ellipses
-from pglab.sb3_figures import (
+from pglab.analysis.ppo_vs_sac_002 import (
     ACTOR_CRITIC_FAMILY,
     REINFORCE_FAMILY,
     best_average,

@@ -48,7 +48,7 @@ import torch
 from pglab.algos.reinforce import seed_002_variants
 from pglab.claims import Claims
 from pglab.plots import bar_chart, learning_curve, scatter_ellipses
-from pglab.sb3_figures import REINFORCE_FAMILY, projected_env_steps, run_summary
+from pglab.analysis.ppo_vs_sac_002 import REINFORCE_FAMILY, projected_env_steps, run_summary
 from pglab.sweep import run_sweep
 
 torch.set_num_threads(1)
@@ -108,7 +108,7 @@ fig1_table
 # %% [markdown]
 # ## Fig. 2 (REINFORCE half): reward against wall-clock time per run
 # The batched engine trains many runs in lockstep in one process, so a run is charged the engine's measured
-# cost per env step times its own env steps (`pglab.sb3_figures.run_summary`). Test return: mean of 100
+# cost per env step times its own env steps (`pglab.analysis.ppo_vs_sac_002.run_summary`). Test return: mean of 100
 # deterministic (mean-action) episodes after training.
 
 # %%

@@ -1,4 +1,4 @@
-"""pglab.sb3_figures: per-run figure data, checked against values computed by hand on small tables."""
+"""pglab.analysis.ppo_vs_sac_002: per-run figure data, checked against values computed by hand on small tables."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ import pandas as pd
 import pytest
 
 from pglab.results import RunResult, episodes_frame
-from pglab.sb3_figures import best_average, first_episodes, projected_env_steps, run_summary
+from pglab.analysis.ppo_vs_sac_002 import best_average, first_episodes, projected_env_steps, run_summary
 from pglab.sweep import SweepResult
 
 

@@ -1,4 +1,4 @@
-"""pglab.labkit against independent references: hand-rolled gymnasium loops, the Gaussian CDF, the policy that
+"""pglab.analysis.lab01_reinforce_cartpole against independent references: hand-rolled gymnasium loops, the Gaussian CDF, the policy that
 ``ReinforceConfig.run`` builds, hand-written backprop of the REINFORCE score, numpy's covariance, a brute-force
 grid over B and the exact t distribution of a one-sample t statistic."""
 
@@ -12,7 +12,7 @@ import torch
 
 from pglab.algos import reinforce
 from pglab.algos.reinforce import ReinforceConfig
-from pglab.labkit import (
+from pglab.analysis.lab01_reinforce_cartpole import (
     ScoreSamples,
     best_constant_baseline,
     initial_policy,

@@ -8,7 +8,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from pglab.classic_control import (
+from pglab.analysis.classic_control_004 import (
     ACTOR_CRITIC,
     ALGORITHMS,
     PPO,
@@ -70,7 +70,7 @@ def test_configs_follow_seed_004_and_build_on_every_env(env_name):
 
 
 def test_sweep_labels_split_back_into_env_and_algorithm():
-    from pglab.classic_control import Budget, sweep_configs, with_env_and_algorithm
+    from pglab.analysis.classic_control_004 import Budget, sweep_configs, with_env_and_algorithm
 
     configs = sweep_configs({"CartPole": Budget(1, 1, 100), "Acrobot": Budget(1, 1, 100)}, test_episodes=1)
     assert len(configs) == 6 and configs["Acrobot | PPO"].env_id == "Acrobot-v1"
