@@ -1,11 +1,11 @@
-# pglab: `make setup` once, then `make report` (the main job) or `make test`.
+# pglab: `make setup` once, then `make report` (the main job) or `make test`; `make student` for the labs' student editions.
 PYTHON ?= python3.11
 VENV := .venv
 PY := $(VENV)/bin/python
 SCALE ?= $(or $(PGLAB_SCALE),default)
 NOTEBOOKS := $(wildcard labs/*.py replications/*.py)
 
-.PHONY: setup test test-fast report sync lint format bench constraints clean
+.PHONY: setup test test-fast report sync lint format bench constraints clean student
 
 setup: $(VENV)/.installed
 
@@ -46,3 +46,6 @@ constraints:
 
 clean:
 	rm -rf build .pytest_cache
+
+student: setup
+	$(PY) -m pglab.student --out build/student $(wildcard labs/*.py)

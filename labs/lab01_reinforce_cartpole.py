@@ -20,8 +20,11 @@
 # You will (1) get to know the environment and the lab's Gaussian policy, (2) compute discounted returns,
 # (3) train four REINFORCE variants and *measure* why a baseline helps, (4) see what an unbounded action
 # space plus a +1 survival reward would do on a real machine, (5) move to discrete actions and (6) compare
-# with PPO. Each **Exercise** has a cell marked `# SOLUTION`: try it yourself first (replace the body), then
-# run the check below it. Each **Question** is answered with a measurement from this notebook.
+# with PPO. Each **Exercise** asks for a short function and ends with `check.exercise_N(...)`, which compares
+# your function with pglab's on fixed inputs and says what is wrong. In the student edition (`make student`)
+# each body raises `NotImplementedError` with the exercise's instructions until you write it; the solution
+# edition holds the answers between `### BEGIN SOLUTION` and `### END SOLUTION`. Each **Question** is answered
+# with a measurement from this notebook.
 #
 # Run the notebook top to bottom. `PGLAB_SCALE=smoke` runs everything in about a minute (numbers are then
 # too small to mean much); the default scale takes about 4 minutes of compute on 2 cores (longer on a busy
@@ -59,16 +62,17 @@ import torch
 
 from pglab.algos.reinforce import ReinforceConfig, discounted_returns, standardize
 from pglab.algos.sb3 import SB3PPOConfig
-from pglab.claims import Claims
-from pglab.envs.cartpole import ContinuousCartPoleEnv
 from pglab.analysis.lab01_reinforce_cartpole import (
-    best_constant_baseline,
+    ScoreSamples,
     initial_policy,
     rollouts,
     score_samples,
     split_half_z,
     total_variance,
 )
+from pglab.checks import lab01_reinforce_cartpole as check
+from pglab.claims import Claims
+from pglab.envs.cartpole import ContinuousCartPoleEnv
 from pglab.plots import bar_chart, learning_curve, line_plot
 from pglab.sweep import run_sweep
 
@@ -112,13 +116,15 @@ for action in (0.5, 1.0, 25.0):  # a force of 25 is clipped to 1: the same next 
 
 
 # %%
-# SOLUTION (Exercise 1)
 def p_clipped(mu: float, sigma: float, bound: float = 1.0) -> float:
-    """P(|a| > bound) for a ~ N(mu, sigma^2) = Φ((-bound - mu)/sigma) + 1 - Φ((bound - mu)/sigma)."""
+    """P(|a| > bound) for a ~ N(mu, sigma^2)."""
+    ### BEGIN SOLUTION Exercise 1: return P(|a| > bound) for a ~ N(mu, sigma^2), with Φ = NormalDist().cdf
     phi = NormalDist().cdf
     return phi((-bound - mu) / sigma) + 1.0 - phi((bound - mu) / sigma)
+    ### END SOLUTION
 
 
+check.exercise_1(p_clipped)
 print(f"P(|a| > 1) for mu = 0, sigma^2 = 5: {p_clipped(0.0, SIGMA):.4f}")
 
 # %% [markdown]
@@ -249,18 +255,25 @@ recent(2)
 
 
 # %%
-# SOLUTION (Exercise 2)
 def returns_to_go(rewards, gamma: float) -> np.ndarray:
+    """v_t = r_t + γ r_{t+1} + γ² r_{t+2} + ..., one entry per reward."""
+    ### BEGIN SOLUTION Exercise 2: one backward loop, v_t = r_t + gamma * v_{t+1}, returning an array like rewards
     out, running = np.zeros(len(rewards)), 0.0
     for t in reversed(range(len(rewards))):
         running = rewards[t] + gamma * running
         out[t] = running
     return out
+    ### END SOLUTION
 
 
 def standardized(v: np.ndarray, eps: float = 1e-8) -> np.ndarray:
+    """(v - mean v) / (std v + eps) over one episode (seed 002 eq. 2)."""
+    ### BEGIN SOLUTION Exercise 2: return (v - mean v) / (std v + eps), population std
     return (v - v.mean()) / (v.std() + eps)
+    ### END SOLUTION
 
+
+check.exercise_2(returns_to_go, standardized)
 
 # %% [markdown]
 # Check against pglab's own functions on random rewards, and against the closed form for the cart-pole's
@@ -363,6 +376,24 @@ summary.round(1)
 # the untrained policy: sample many episodes, record each episode's gradient estimate
 # ĝ_B = (1/T) Σ_t (v_t − B) ∇ log π(a_t|s_t) for a grid of B (one pass gives all B, since ĝ_B is linear in B),
 # and compute the total variance tr Cov(ĝ_B) over episodes.
+#
+# ### Exercise 3: the variance-optimal constant baseline
+# Per episode, ĝ_B = w − B p with w = (1/T) Σ_t v_t ∇ log π and p = (1/T) Σ_t ∇ log π (vectors over the
+# policy's parameters), so tr Cov(ĝ_B) is a parabola in B. Write `best_baseline(samples)` returning its
+# minimiser B*, where `samples.weighted` holds w and `samples.plain` holds p, one row per episode.
+
+
+# %%
+def best_baseline(samples: ScoreSamples) -> float:
+    """The constant B minimising tr Cov(weighted - B * plain) over episodes."""
+    ### BEGIN SOLUTION Exercise 3: set d/dB tr Cov(w - B p) = 0 and return the minimising B as a float
+    w = samples.weighted - samples.weighted.mean(axis=0)
+    p = samples.plain - samples.plain.mean(axis=0)
+    return float((w * p).sum() / (p * p).sum())
+    ### END SOLUTION
+
+
+check.exercise_3(best_baseline)
 
 # %%
 grad_samples = {seed: score_samples(base, seed, GRAD_EPISODES) for seed in range(GRAD_SEEDS)}
@@ -374,7 +405,7 @@ variance = pd.DataFrame(
         for b in b_grid
     ]
 )
-best_b = {seed: best_constant_baseline(s) for seed, s in grad_samples.items()}
+best_b = {seed: best_baseline(s) for seed, s in grad_samples.items()}
 mean_v = {
     seed: float((s.return_mean * s.lengths).sum() / s.lengths.sum()) for seed, s in grad_samples.items()
 }
@@ -409,7 +440,7 @@ print(
 # shorter-than-typical survival are pushed down and longer-than-typical ones up.
 #
 # **Answer to Q1.1 (how to choose B).** The variance is a parabola in B with its minimum at
-# B* = tr Cov(ĝ_0, ĝ_1') / tr Var(ĝ_1') (`best_constant_baseline`; ĝ_1' = (1/T) Σ ∇ log π), somewhat below
+# B* = tr Cov(ĝ_0, ĝ_1') / tr Var(ĝ_1') (Exercise 3; ĝ_1' = (1/T) Σ ∇ log π), somewhat below
 # the step-averaged return-to-go of the current policy (both lines in the figure). So choose B of the size of
 # a typical v_t *under the current policy*: below 20 at the start here, approaching 50 once the pole is
 # balanced for 500 steps, which means a good constant B goes stale as the policy improves. This is exactly what
