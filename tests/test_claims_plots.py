@@ -1,4 +1,4 @@
-"""Claims (verdicts, scale gating, claims.json schema) and plots (PNG + CSV, bootstrap band)."""
+"""Claims (kinds, verdicts, scale gating, claims.json schema) and plots (PNG + CSV, bootstrap band)."""
 
 from __future__ import annotations
 
@@ -8,40 +8,52 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from pglab.claims import CLAIM_KEYS, Claims, read_claims
+from pglab.claims import CLAIM_KEYS, Claim, Claims, read_claims
 from pglab.plots import bar_chart, bootstrap_mean_ci, learning_curve
+from pglab.stats import Threshold
 
 
 def test_claims_verdicts_and_json_schema(tmp_path):
     claims = Claims("nb", scale="default")
     claims.check(
         "c1",
-        source="seed 002 Fig. 1",
+        source="closed form",
         statement="s",
-        expected="> 400",
+        expected="= 450",
         measured=np.float64(450.0),
         holds=True,
     )
-    claims.check("c2", source="seed 002 Fig. 1", statement="s", expected="> 400", measured=12.5, holds=False)
+    claims.check("c2", source="closed form", statement="s", expected="> 400", measured=12.5, holds=False)
     claims.check("c3", source="seed 002", statement="s", expected="x", measured=None, holds=None)
-    claims.check(
-        "c4", source="seed 002", statement="s", expected="x", measured=1.0, holds=True, min_scale="paper"
-    )
+    decision = Threshold(400, "seed 002 Fig. 1").decide([450.0, 460.0, 470.0, 480.0])
+    claims.reproduction("c4", source="seed 002 Fig. 1", statement="s", decision=decision, figure="fig1")
+    claims.reproduction("c5", source="seed 002", statement="s", decision=decision, min_scale="paper")
+    claims.reproduction("c6", source="seed 002", statement="s", decision=None)
     data = json.loads(claims.write(tmp_path).read_text())
-    assert [set(d) for d in data] == [set(CLAIM_KEYS)] * 4
-    assert [d["verdict"] for d in data] == ["reproduced", "not reproduced", "not checked", "not checked"]
+    assert [set(d) for d in data] == [set(CLAIM_KEYS)] * 6
+    assert [d["verdict"] for d in data] == [
+        "holds",
+        "fails",
+        "not checked",
+        "reproduced",
+        "not checked",
+        "not checked",
+    ]
+    assert [d["kind"] for d in data] == ["check"] * 3 + ["reproduction"] * 3
     assert data[0]["measured"] == 450.0 and isinstance(data[0]["measured"], float)
-    assert [c.id for c in read_claims(tmp_path / "claims.json")] == ["c1", "c2", "c3", "c4"]
+    assert data[3]["n"] == 4 and data[3]["interval"][0] > 400 and data[3]["figure"] == "fig1"
+    assert data[3]["measured"] == 465.0 and "400" in data[3]["rule"]
+    assert [c.id for c in read_claims(tmp_path / "claims.json")] == ["c1", "c2", "c3", "c4", "c5", "c6"]
+    assert claims.counts()["reproduction"]["reproduced"] == 1 and claims.counts()["check"]["fails"] == 1
 
 
 def test_smoke_scale_leaves_learning_claims_unchecked():
     claims = Claims("nb", scale="smoke")
-    claim = claims.check("c", source="seed 001", statement="s", expected="e", measured=3.0, holds=True)
-    assert claim.verdict == "not checked" and claim.measured == 3.0
-    exact = claims.check(
-        "exact", source="seed 001", statement="s", expected="e", measured=3.0, holds=True, min_scale="smoke"
-    )
-    assert exact.verdict == "reproduced"
+    decision = Threshold(1.0, "test").decide([3.0, 3.5, 4.0])
+    claim = claims.reproduction("c", source="seed 001", statement="s", decision=decision)
+    assert claim.verdict == "not checked" and claim.measured == 3.5
+    exact = claims.check("exact", source="closed form", statement="s", expected="e", measured=3.0, holds=True)
+    assert exact.verdict == "holds"
 
 
 def test_claim_errors_name_the_problem():
@@ -51,6 +63,10 @@ def test_claim_errors_name_the_problem():
         claims.check("dup", source="s", statement="s", expected="e", measured=1, holds=True)
     with pytest.raises(ValueError, match="unknown scale 'huge'"):
         Claims("nb", scale="huge")
+    with pytest.raises(ValueError, match="verdict must be one of"):
+        Claim("x", "s", "s", "e", 1, "reproduced", "check", rule="r")
+    with pytest.raises(ValueError, match="kind must be one of"):
+        Claim("x", "s", "s", "e", 1, "holds", "identity", rule="r")
 
 
 def test_bootstrap_interval_covers_the_mean_and_shrinks_with_runs():

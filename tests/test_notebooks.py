@@ -41,4 +41,6 @@ def test_notebook_runs_at_smoke_scale(source):
     assert failed == 0, next((line for line in readme.splitlines() if "**Failed:**" in line), readme[-2000:])
     claims = json.loads((figure_dir(source.stem, "smoke") / "claims.json").read_text())
     assert claims and all(set(c) == set(CLAIM_KEYS) for c in claims)
+    failing = [c["id"] for c in claims if c["kind"] == "check" and c["verdict"] == "fails"]
+    assert not failing, f"{source.stem}: these checks fail at smoke scale: {failing}"
     assert list(figure_dir(source.stem, "smoke").glob("*.png")), f"{source.stem} drew no figure"

@@ -1,8 +1,15 @@
 """Claims: a source document's statements, each checked against measured results.
 
-A notebook states every claim of its source as a :class:`Claim` (id, source, statement, the expected value
-or relation, the measured value, a verdict) and writes them to ``claims.json``. A claim that does not
-reproduce is data, not a bug to hide: its verdict is ``not reproduced`` and its measured value is kept.
+A notebook states every claim of its source as a :class:`Claim` and writes them to ``claims.json``. A claim
+has a ``kind``:
+
+- ``check``: an identity against an oracle (a closed form, finite differences, a linear solve, another library
+  on identical inputs). Verdicts ``holds`` / ``fails`` / ``not checked``.
+- ``reproduction``: an empirical statement of a source document about learning results, decided by a rule of
+  :mod:`pglab.stats` declared with the claim (an interval over independent runs). Verdicts ``reproduced`` /
+  ``not reproduced`` / ``inconclusive`` / ``not checked``.
+
+A claim that does not reproduce is data, not a bug to hide: its verdict and measured value are kept.
 """
 
 from __future__ import annotations
@@ -18,9 +25,25 @@ from typing import Any
 import pandas as pd
 
 from pglab.experiment import SCALES, current_scale, validate_scale
+from pglab.stats import Decision
 
-VERDICTS = ("reproduced", "not reproduced", "not checked")
-CLAIM_KEYS = ("id", "source", "statement", "expected", "measured", "verdict")
+KINDS = ("check", "reproduction")
+REPRODUCTION_VERDICTS = ("reproduced", "not reproduced", "inconclusive", "not checked")
+CHECK_VERDICTS = ("holds", "fails", "not checked")
+VERDICTS = {"reproduction": REPRODUCTION_VERDICTS, "check": CHECK_VERDICTS}
+CLAIM_KEYS = (
+    "id",
+    "source",
+    "statement",
+    "expected",
+    "measured",
+    "verdict",
+    "kind",
+    "n",
+    "rule",
+    "interval",
+    "figure",
+)
 
 
 @dataclass(frozen=True)
@@ -33,13 +56,32 @@ class Claim:
     expected: str
     measured: Any
     verdict: str
+    kind: str
+    n: int | None = None
+    """Independent runs behind the measurement (None where there are none, e.g. a closed form)."""
+    rule: str = ""
+    """The decision rule in words."""
+    interval: list[float] | None = None
+    """[lo, hi]: the 95% CI of the decisive statistic, or None."""
+    figure: str | None = None
+    """Stem of the figure (beside claims.json) the claim is about."""
 
     def __post_init__(self) -> None:
-        if self.verdict not in VERDICTS:
-            raise ValueError(f"Claim {self.id!r}: verdict must be one of {VERDICTS}, got {self.verdict!r}")
-        for name in ("id", "source", "statement", "expected"):
+        if self.kind not in KINDS:
+            raise ValueError(f"Claim {self.id!r}: kind must be one of {KINDS}, got {self.kind!r}")
+        if self.verdict not in VERDICTS[self.kind]:
+            raise ValueError(
+                f"Claim {self.id!r}: a {self.kind}'s verdict must be one of {VERDICTS[self.kind]}, got {self.verdict!r}"
+            )
+        for name in ("id", "source", "statement", "expected", "rule"):
             if not isinstance(getattr(self, name), str) or not getattr(self, name):
                 raise ValueError(f"Claim.{name} must be a non-empty string, got {getattr(self, name)!r}")
+        if self.n is not None and (not isinstance(self.n, int) or isinstance(self.n, bool) or self.n < 1):
+            raise ValueError(f"Claim {self.id!r}: n must be a positive int or None, got {self.n!r}")
+        if self.interval is not None and (len(self.interval) != 2 or self.interval[0] > self.interval[1]):
+            raise ValueError(
+                f"Claim {self.id!r}: interval must be [lo, hi] with lo <= hi, got {self.interval!r}"
+            )
 
 
 def _plain(value: Any) -> Any:
@@ -56,16 +98,27 @@ def _plain(value: Any) -> Any:
 
 
 class Claims:
-    """The claims of one notebook, checked at the current scale.
+    """The claims of one notebook, decided at the current scale.
 
-    ``check(..., holds=...)`` records a verdict; a claim whose ``min_scale`` is above the current scale
-    (e.g. a learning result at ``smoke`` scale) is recorded as ``not checked`` with its measured value.
+    ``check(...)`` records an identity (holds / fails); ``reproduction(...)`` records an empirical claim whose
+    verdict its declared rule decides from per-run values. A claim whose ``min_scale`` is above the current
+    scale (e.g. a learning result at ``smoke`` scale) is recorded as ``not checked`` with its measured value.
     """
 
     def __init__(self, notebook: str, scale: str | None = None) -> None:
         self.notebook = notebook
         self.scale = validate_scale(scale or current_scale())
         self.items: list[Claim] = []
+
+    def _add(self, claim: Claim) -> Claim:
+        if any(c.id == claim.id for c in self.items):
+            raise ValueError(f"claim id {claim.id!r} is used twice in {self.notebook}")
+        self.items.append(claim)
+        return claim
+
+    def _checked_at(self, min_scale: str) -> bool:
+        validate_scale(min_scale)
+        return SCALES.index(self.scale) >= SCALES.index(min_scale)
 
     def check(
         self,
@@ -76,19 +129,76 @@ class Claims:
         expected: str,
         measured: Any,
         holds: bool | None,
-        min_scale: str = "default",
+        rule: str | None = None,
+        n: int | None = None,
+        figure: str | None = None,
+        min_scale: str = "smoke",
     ) -> Claim:
-        """Record a claim; ``holds=None`` means it could not be checked (e.g. missing data)."""
-        validate_scale(min_scale)
-        if any(c.id == id for c in self.items):
-            raise ValueError(f"claim id {id!r} is used twice in {self.notebook}")
-        if holds is None or SCALES.index(self.scale) < SCALES.index(min_scale):
+        """Record an identity against an oracle; ``holds=None`` means it could not be checked."""
+        if holds is None or not self._checked_at(min_scale):
             verdict = "not checked"
         else:
-            verdict = "reproduced" if bool(holds) else "not reproduced"
-        claim = Claim(id, source, statement, expected, _plain(measured), verdict)
-        self.items.append(claim)
-        return claim
+            verdict = "holds" if bool(holds) else "fails"
+        claim = Claim(
+            id,
+            source,
+            statement,
+            expected,
+            _plain(measured),
+            verdict,
+            "check",
+            n,
+            rule or expected,
+            None,
+            figure,
+        )
+        return self._add(claim)
+
+    def reproduction(
+        self,
+        id: str,
+        *,
+        source: str,
+        statement: str,
+        decision: Decision | None,
+        measured: Any = None,
+        figure: str | None = None,
+        min_scale: str = "default",
+    ) -> Claim:
+        """Record an empirical claim decided by a rule of :mod:`pglab.stats` (``decision = rule.decide(...)``).
+
+        ``measured`` defaults to the decision's point estimate; pass per-arm numbers to show more. A
+        ``decision`` of None (the data could not be had) is ``not checked``.
+        """
+        if decision is None:
+            verdict, expected, n, interval = "not checked", "(no data)", None, None
+        else:
+            verdict = decision.verdict if self._checked_at(min_scale) else "not checked"
+            expected, n = decision.rule, decision.n
+            interval = None if decision.interval is None else [_plain(v) for v in decision.interval]
+        if measured is None and decision is not None:
+            measured = decision.estimate
+        claim = Claim(
+            id,
+            source,
+            statement,
+            expected,
+            _plain(measured),
+            verdict,
+            "reproduction",
+            n,
+            expected,
+            interval,
+            figure,
+        )
+        return self._add(claim)
+
+    def counts(self) -> dict[str, dict[str, int]]:
+        """Verdict counts per kind, e.g. ``{"reproduction": {"reproduced": 3, ...}, "check": {...}}``."""
+        out = {kind: dict.fromkeys(VERDICTS[kind], 0) for kind in KINDS}
+        for claim in self.items:
+            out[claim.kind][claim.verdict] += 1
+        return out
 
     def frame(self) -> pd.DataFrame:
         """The claims as a table (for display in the notebook)."""

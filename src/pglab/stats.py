@@ -1,0 +1,322 @@
+"""Decision rules for claims: an interval over independent runs decides, never a point comparison.
+
+A notebook declares a rule (:class:`Ordering`, :class:`Equivalence` or :class:`Threshold`) together with its
+claim, before anything is measured, then hands the rule one number per run (a per-run summary such as
+:func:`final_performance`). The rule returns a :class:`Decision`: the point estimate, the 95% confidence
+interval of the decisive statistic, n, the rule in words, and a verdict:
+
+- ``reproduced`` when the interval lies wholly on the claim's side of the boundary,
+- ``not reproduced`` when it lies wholly on the other side,
+- ``inconclusive`` when it contains the boundary (or there are too few runs to form an interval).
+
+Intervals are BCa bootstrap intervals over runs (``scipy.stats.bootstrap``, seeded), as recommended for the
+few-run regime by Agarwal et al. 2021 (rliable) and Efron & Tibshirani 1993; see reference ``statistics.md``.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+from scipy import stats as scipy_stats
+
+REPRODUCED, NOT_REPRODUCED, INCONCLUSIVE = "reproduced", "not reproduced", "inconclusive"
+
+#: Coverage of every interval a rule reports.
+CONFIDENCE = 0.95
+#: Bootstrap resamples; 10,000 keeps the Monte Carlo error of a 95% endpoint well below its sampling error.
+N_RESAMPLES = 10_000
+#: Seed of every bootstrap, so a rebuild gives the same interval.
+BOOTSTRAP_SEED = 20261216
+#: Fewer runs than this cannot form an interval: the verdict is inconclusive.
+MIN_RUNS = 3
+
+STATISTICS = ("mean", "median", "iqm")
+
+
+def iqm(values: np.ndarray, axis: int = -1) -> np.ndarray:
+    """Interquartile mean: the mean of the middle 50% of the values (rliable's IQM, robust to a few collapses)."""
+    return scipy_stats.trim_mean(values, 0.25, axis=axis)
+
+
+_STATISTIC = {"mean": np.mean, "median": np.median, "iqm": iqm}
+
+
+@dataclass(frozen=True)
+class Decision:
+    """What a rule decided: verdict, point estimate, 95% interval of the decisive statistic, n, the rule."""
+
+    verdict: str
+    estimate: float
+    interval: tuple[float, float] | None
+    n: int
+    rule: str
+
+
+def _as_runs(values: Sequence[float] | np.ndarray | pd.Series, name: str) -> np.ndarray:
+    array = np.asarray(values, dtype=float).ravel()
+    if not np.all(np.isfinite(array)):
+        raise ValueError(f"{name} must be finite per-run values, got {array.tolist()!r}")
+    return array
+
+
+def confidence_interval(
+    samples: tuple[np.ndarray, ...], statistic, *, paired: bool = False
+) -> tuple[float, float] | None:
+    """The BCa bootstrap 95% interval of ``statistic(*samples)``; None if any sample has < MIN_RUNS runs.
+
+    A sample whose values are all equal gives the degenerate interval [v, v] (the bootstrap cannot vary it).
+    Unpaired samples are resampled independently; paired ones by shared index (the per-seed pairing).
+    """
+    if min(len(s) for s in samples) < MIN_RUNS:
+        return None
+    if all(np.ptp(s) == 0 for s in samples):
+        value = float(statistic(*samples, axis=-1))
+        return value, value
+    with warnings.catch_warnings():
+        warnings.simplefilter(
+            "ignore"
+        )  # BCa warns on near-degenerate data; it falls back to NaN, handled below
+        result = scipy_stats.bootstrap(
+            samples,
+            statistic,
+            paired=paired,
+            vectorized=True,
+            confidence_level=CONFIDENCE,
+            n_resamples=N_RESAMPLES,
+            method="BCa",
+            rng=np.random.default_rng(BOOTSTRAP_SEED),
+        )
+        low, high = result.confidence_interval
+        if not (math.isfinite(low) and math.isfinite(high)):
+            result = scipy_stats.bootstrap(
+                samples,
+                statistic,
+                paired=paired,
+                vectorized=True,
+                confidence_level=CONFIDENCE,
+                n_resamples=N_RESAMPLES,
+                method="percentile",
+                rng=np.random.default_rng(BOOTSTRAP_SEED),
+            )
+            low, high = result.confidence_interval
+    return float(low), float(high)
+
+
+def _verdict(
+    interval: tuple[float, float] | None, low_bound: float, high_bound: float, *, closed: bool = False
+) -> str:
+    """Reproduced if the interval lies inside (low_bound, high_bound) (``closed``: [low_bound, high_bound]),
+    not reproduced if it lies wholly outside, inconclusive otherwise (or without an interval)."""
+    if interval is None:
+        return INCONCLUSIVE
+    low, high = interval
+    inside = (low >= low_bound and high <= high_bound) if closed else (low > low_bound and high < high_bound)
+    outside = (high < low_bound or low > high_bound) if closed else (high <= low_bound or low >= high_bound)
+    if inside:
+        return REPRODUCED
+    if outside:
+        return NOT_REPRODUCED
+    return INCONCLUSIVE
+
+
+def _check_statistic(statistic: str) -> None:
+    if statistic not in STATISTICS:
+        raise ValueError(f"statistic must be one of {STATISTICS}, got {statistic!r}")
+
+
+@dataclass(frozen=True)
+class Ordering:
+    """ "A is better than B": the 95% CI of statistic(A) − statistic(B) against 0 (lower is better if asked).
+
+    ``paired=True`` when the two arms share seeds *and* the design pairs them (same seed drives the same
+    environment stream); the interval is then over per-seed differences.
+    """
+
+    higher_is_better: bool = True
+    paired: bool = False
+    statistic: str = "mean"
+
+    def __post_init__(self) -> None:
+        _check_statistic(self.statistic)
+
+    def describe(self, a: str = "A", b: str = "B") -> str:
+        high, low = (a, b) if self.higher_is_better else (b, a)
+        pairing = "paired by seed" if self.paired else "bootstrap over runs"
+        return (
+            f"{a} {'above' if self.higher_is_better else 'below'} {b}: 95% CI ({pairing}) of"
+            f" {self.statistic}({high}) − {self.statistic}({low}); reproduced if > 0, not reproduced if < 0,"
+            " else inconclusive"
+        )
+
+    def decide(self, a, b, *, names: tuple[str, str] = ("A", "B")) -> Decision:
+        a, b = _as_runs(a, names[0]), _as_runs(b, names[1])
+        sign = 1.0 if self.higher_is_better else -1.0
+        func = _STATISTIC[self.statistic]
+        if self.paired:
+            if len(a) != len(b):
+                raise ValueError(f"paired arms need equal run counts, got {len(a)} and {len(b)}")
+            diff = sign * (a - b)
+            interval = confidence_interval((diff,), lambda d, axis=-1: func(d, axis=axis))
+            estimate = float(func(diff))
+        else:
+            interval = confidence_interval(
+                (a, b), lambda x, y, axis=-1: sign * (func(x, axis=axis) - func(y, axis=axis))
+            )
+            estimate = float(sign * (func(a) - func(b)))
+        return Decision(
+            _verdict(interval, 0.0, math.inf), estimate, interval, min(len(a), len(b)), self.describe(*names)
+        )
+
+
+@dataclass(frozen=True)
+class Equivalence:
+    """ "A is about X" / "A matches B": the 95% CI of statistic(A) − X (or − statistic(B)) inside ±margin.
+
+    ``margin`` is fixed in advance from the source (its own ±, its rounding, a stated factor) and
+    ``margin_source`` says which. With ``relative=True`` the margin is a fraction of X. A non-significant
+    difference is never equivalence: the whole interval must lie inside the margin.
+    """
+
+    margin: float
+    margin_source: str
+    relative: bool = False
+    statistic: str = "mean"
+    paired: bool = False
+
+    def __post_init__(self) -> None:
+        _check_statistic(self.statistic)
+        if not (isinstance(self.margin, int | float) and self.margin > 0 and math.isfinite(self.margin)):
+            raise ValueError(f"Equivalence.margin must be a positive finite number, got {self.margin!r}")
+        if not self.margin_source:
+            raise ValueError("Equivalence.margin_source must say where the margin comes from")
+
+    def _bound(self, target: float) -> float:
+        return self.margin * abs(target) if self.relative else self.margin
+
+    def describe(self, a: str = "A", b: str = "X", target: float | None = None) -> str:
+        width = f"±{self.margin:g}×|{b}|" if self.relative else f"±{self.margin:g}"
+        return (
+            f"95% CI of {self.statistic}({a}) − {b} inside {width} ({self.margin_source}): reproduced if inside,"
+            " not reproduced if wholly outside, else inconclusive"
+        )
+
+    def decide(
+        self, a, *, target: float | None = None, b=None, names: tuple[str, str] = ("A", "B")
+    ) -> Decision:
+        if (target is None) == (b is None):
+            raise ValueError("Equivalence.decide needs exactly one of target= (a number) or b= (runs)")
+        a = _as_runs(a, names[0])
+        func = _STATISTIC[self.statistic]
+        if b is None:
+            bound = self._bound(float(target))
+            interval = confidence_interval((a,), lambda x, axis=-1: func(x, axis=axis) - target)
+            estimate = float(func(a) - target)
+            rule = self.describe(names[0], f"{target:g}")
+        else:
+            b = _as_runs(b, names[1])
+            bound = self._bound(float(func(b)))
+            if self.paired:
+                diff = a - b
+                interval = confidence_interval((diff,), lambda d, axis=-1: func(d, axis=axis))
+            else:
+                interval = confidence_interval(
+                    (a, b), lambda x, y, axis=-1: func(x, axis=axis) - func(y, axis=axis)
+                )
+            estimate = float(func(a) - func(b))
+            rule = self.describe(*names)
+        n = len(a) if b is None else min(len(a), len(b))
+        return Decision(_verdict(interval, -bound, bound), estimate, interval, n, rule)
+
+
+@dataclass(frozen=True)
+class Threshold:
+    """ "A reaches T": the 95% CI of statistic(A) above T (or below, with ``above=False``).
+
+    ``value_source`` names where T comes from (the source's number, or the env's ``reward_threshold``).
+    """
+
+    value: float
+    value_source: str
+    above: bool = True
+    statistic: str = "mean"
+
+    def __post_init__(self) -> None:
+        _check_statistic(self.statistic)
+        if not math.isfinite(self.value):
+            raise ValueError(f"Threshold.value must be finite, got {self.value!r}")
+        if not self.value_source:
+            raise ValueError("Threshold.value_source must say where the threshold comes from")
+
+    def describe(self, a: str = "A") -> str:
+        side = ">" if self.above else "<"
+        return (
+            f"95% CI of {self.statistic}({a}) {side}= {self.value:g} ({self.value_source}): reproduced if the CI lies"
+            f" wholly {'at or above' if self.above else 'at or below'} it, not reproduced if wholly on the other side,"
+            " else inconclusive"
+        )
+
+    def decide(self, a, *, name: str = "A") -> Decision:
+        a = _as_runs(a, name)
+        func = _STATISTIC[self.statistic]
+        interval = confidence_interval((a,), lambda x, axis=-1: func(x, axis=axis))
+        bounds = (self.value, math.inf) if self.above else (-math.inf, self.value)
+        verdict = _verdict(interval, *bounds, closed=True)
+        return Decision(verdict, float(func(a)), interval, len(a), self.describe(name))
+
+
+def all_of(decisions: Sequence[Decision], rule: str | None = None) -> Decision:
+    """A conjunction ("A < B < C"): reproduced if every part is, not reproduced if any part is not.
+
+    The reported estimate and interval are those of the deciding part: the first failing part, else the first
+    inconclusive one, else the first part.
+    """
+    if not decisions:
+        raise ValueError("all_of needs at least one decision")
+    verdicts = [d.verdict for d in decisions]
+    if NOT_REPRODUCED in verdicts:
+        pick = decisions[verdicts.index(NOT_REPRODUCED)]
+        verdict = NOT_REPRODUCED
+    elif INCONCLUSIVE in verdicts:
+        pick = decisions[verdicts.index(INCONCLUSIVE)]
+        verdict = INCONCLUSIVE
+    else:
+        pick, verdict = decisions[0], REPRODUCED
+    text = rule or " AND ".join(d.rule for d in decisions)
+    return Decision(verdict, pick.estimate, pick.interval, min(d.n for d in decisions), text)
+
+
+def final_performance(
+    episodes: pd.DataFrame,
+    *,
+    fraction: float = 0.1,
+    by: Sequence[str] = ("variant", "seed"),
+    value: str = "return",
+) -> pd.Series:
+    """Per run: the mean of ``value`` over the last ``fraction`` of its training episodes.
+
+    The robust summary of reference ``statistics.md`` (the maximum of a smoothed curve is biased upward and
+    grows with noise). Returns a Series indexed by ``by``.
+    """
+    if not 0 < fraction <= 1:
+        raise ValueError(f"fraction must be in (0, 1], got {fraction!r}")
+    by = list(by)
+
+    def tail_mean(group: pd.DataFrame) -> float:
+        k = max(1, math.ceil(len(group) * fraction))
+        return float(group.sort_values("episode")[value].iloc[-k:].mean())
+
+    return episodes.groupby(by)[["episode", value]].apply(tail_mean)
+
+
+def runs_of(per_run: pd.Series, variant: str) -> np.ndarray:
+    """The per-run values of one variant (ordered by seed), from a Series indexed by (variant, seed)."""
+    if variant not in per_run.index.get_level_values(0):
+        raise KeyError(
+            f"no runs of variant {variant!r}; have {sorted(set(per_run.index.get_level_values(0)))}"
+        )
+    return per_run.xs(variant, level=0).sort_index().to_numpy(dtype=float)

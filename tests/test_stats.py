@@ -1,0 +1,137 @@
+"""Decision rules of pglab.stats: nominal coverage on simulated runs, and the three verdicts of each rule."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from pglab.stats import (
+    INCONCLUSIVE,
+    NOT_REPRODUCED,
+    REPRODUCED,
+    Equivalence,
+    Ordering,
+    Threshold,
+    all_of,
+    confidence_interval,
+    final_performance,
+    iqm,
+    runs_of,
+)
+
+REPS = 600  # Monte Carlo replications: SE of a 95% coverage estimate = sqrt(.95*.05/600) ≈ 0.89%
+TOLERANCE = 3 * 0.0089
+
+
+def _coverage(draw, truth, statistic, paired=False) -> float:
+    rng = np.random.default_rng(7)
+    hits = 0
+    for _ in range(REPS):
+        low, high = confidence_interval(draw(rng), statistic, paired=paired)
+        hits += low <= truth <= high
+    return hits / REPS
+
+
+def test_mean_interval_covers_at_the_nominal_rate():
+    """n = 50 normal runs with known mean 2: coverage within 3 Monte Carlo SE of 95%.
+
+    (The bootstrap under-covers below ~30 runs — about 93% at n = 30 — which is why rules need n >= 10 and say n.)
+    """
+    coverage = _coverage(lambda r: (r.normal(2.0, 1.0, 50),), 2.0, lambda x, axis=-1: x.mean(axis=axis))
+    assert abs(coverage - 0.95) <= TOLERANCE, coverage
+
+
+def test_unpaired_difference_interval_covers_at_the_nominal_rate():
+    def draw(r):
+        return r.normal(1.0, 1.0, 50), r.exponential(1.0, 50)  # true difference 1 − 1 = 0, one arm skewed
+
+    coverage = _coverage(draw, 0.0, lambda a, b, axis=-1: a.mean(axis=axis) - b.mean(axis=axis))
+    assert abs(coverage - 0.95) <= TOLERANCE, coverage
+
+
+def test_paired_interval_uses_the_pairing():
+    """A shared per-seed offset (large) cancels in the paired difference but widens the unpaired one."""
+    rng = np.random.default_rng(3)
+    seed_effect = rng.normal(0, 10, 20)
+    a = seed_effect + 0.5 + rng.normal(0, 0.2, 20)
+    b = seed_effect + rng.normal(0, 0.2, 20)
+    paired = Ordering(paired=True).decide(a, b)
+    unpaired = Ordering(paired=False).decide(a, b)
+    assert paired.verdict == REPRODUCED and paired.interval[0] > 0.3
+    assert unpaired.verdict == INCONCLUSIVE
+    assert np.isclose(paired.estimate, np.mean(a - b))
+
+
+def test_ordering_gives_each_verdict():
+    rng = np.random.default_rng(0)
+    high, low = rng.normal(10, 1, 12), rng.normal(0, 1, 12)
+    assert Ordering().decide(high, low).verdict == REPRODUCED
+    assert Ordering().decide(low, high).verdict == NOT_REPRODUCED
+    assert Ordering().decide(low, rng.normal(0, 1, 12)).verdict == INCONCLUSIVE
+    assert Ordering(higher_is_better=False).decide(low, high).verdict == REPRODUCED
+    decision = Ordering().decide(high, low, names=("PPO", "REINFORCE"))
+    assert decision.n == 12 and "PPO" in decision.rule and decision.interval[0] < decision.estimate
+
+
+def test_equivalence_needs_the_whole_interval_inside_the_margin():
+    rng = np.random.default_rng(1)
+    close = rng.normal(495, 5, 20)
+    assert Equivalence(27, "seed 001: ±27").decide(close, target=495).verdict == REPRODUCED
+    assert Equivalence(27, "seed 001: ±27").decide(close - 100, target=495).verdict == NOT_REPRODUCED
+    noisy = rng.normal(495, 80, 5)  # not significantly different, but far too uncertain to be equivalent
+    assert Equivalence(27, "seed 001: ±27").decide(noisy, target=495).verdict == INCONCLUSIVE
+    relative = Equivalence(1.0, "within a factor 2", relative=True)
+    assert relative.decide(close, b=close + 3).verdict == REPRODUCED
+    with pytest.raises(ValueError, match="exactly one of target"):
+        Equivalence(1, "x").decide(close)
+    with pytest.raises(ValueError, match="margin must be a positive"):
+        Equivalence(0, "x")
+
+
+def test_threshold_gives_each_verdict_and_is_inclusive_at_a_cap():
+    assert Threshold(475, "CartPole-v1 reward_threshold").decide([500.0] * 10).verdict == REPRODUCED
+    assert Threshold(500, "cap").decide([500.0] * 10).verdict == REPRODUCED  # every run at the cap reaches it
+    assert Threshold(475, "x").decide([100.0, 110, 120, 130]).verdict == NOT_REPRODUCED
+    assert Threshold(475, "x").decide([400.0, 500, 450, 490, 480]).verdict == INCONCLUSIVE
+    assert Threshold(250, "x", above=False).decide([50.0, 60, 70]).verdict == REPRODUCED
+
+
+def test_too_few_runs_are_inconclusive():
+    decision = Threshold(0, "x").decide([5.0, 6.0])
+    assert decision.verdict == INCONCLUSIVE and decision.interval is None and decision.n == 2
+
+
+def test_all_of_takes_the_deciding_part():
+    yes = Threshold(0, "x").decide([5.0, 6.0, 7.0])
+    maybe = Threshold(0, "x").decide([5.0, 6.0])
+    no = Threshold(10, "x").decide([5.0, 6.0, 7.0])
+    assert all_of([yes, yes]).verdict == REPRODUCED
+    assert all_of([yes, maybe]).verdict == INCONCLUSIVE
+    assert all_of([maybe, no]).verdict == NOT_REPRODUCED and all_of([maybe, no]).interval == no.interval
+
+
+def test_iqm_and_final_performance_by_hand():
+    assert iqm(np.array([0.0, 1, 2, 3, 4, 5, 6, 100])) == pytest.approx(3.5)  # middle half: 2, 3, 4, 5
+    episodes = pd.DataFrame(
+        {
+            "variant": ["a"] * 20 + ["b"] * 10,
+            "seed": [0] * 10 + [1] * 10 + [0] * 10,
+            "episode": list(range(10)) * 3,
+            "return": list(range(10)) + [5.0] * 10 + list(range(10, 20)),
+        }
+    )
+    per_run = final_performance(episodes, fraction=0.2)  # last 2 of 10 episodes
+    assert per_run[("a", 0)] == 8.5 and per_run[("a", 1)] == 5.0 and per_run[("b", 0)] == 18.5
+    assert runs_of(per_run, "a").tolist() == [8.5, 5.0]
+    with pytest.raises(KeyError, match="no runs of variant 'c'"):
+        runs_of(per_run, "c")
+    with pytest.raises(ValueError, match="fraction must be in"):
+        final_performance(episodes, fraction=0)
+
+
+def test_non_finite_runs_are_an_error():
+    with pytest.raises(ValueError, match="finite per-run values"):
+        Threshold(0, "x").decide([1.0, float("nan"), 2.0])
+    with pytest.raises(ValueError, match="statistic must be one of"):
+        Ordering(statistic="max")
