@@ -33,7 +33,7 @@
 # %% tags=["parameters"]
 from pglab.experiment import figure_dir, scaled
 
-N_RUNS = scaled(smoke=2, default=8, paper=30)  # independent runs per REINFORCE variant (seed 002: 30)
+N_RUNS = scaled(smoke=2, default=10, paper=30)  # independent runs per REINFORCE variant (seed 002: 30)
 EPISODES = scaled(smoke=60, default=2_000, paper=50_000)  # training episodes per run (seed 001: 1,000)
 WINDOW = scaled(smoke=10, default=100, paper=500)  # sliding window of the learning curves (seed 002: 500)
 TEST_EPISODES = scaled(smoke=5, default=100, paper=100)  # deterministic test episodes after training
@@ -42,10 +42,10 @@ MC_SAMPLES = scaled(smoke=200_000, default=2_000_000, paper=20_000_000)  # Gauss
 GRAD_SEEDS = scaled(smoke=1, default=2, paper=5)  # initial policies whose gradient noise we measure (Q1)
 GRAD_EPISODES = scaled(smoke=150, default=2_000, paper=10_000)  # sampled episodes per initial policy
 GAIN_EPISODES = scaled(smoke=3, default=20, paper=100)  # episodes per controller gain and setting (Q2)
-DISCRETE_RUNS = scaled(smoke=1, default=3, paper=10)  # runs on CartPole-v1 (Q3)
+DISCRETE_RUNS = scaled(smoke=1, default=10, paper=30)  # runs on CartPole-v1 (Q3)
 DISCRETE_EPISODES = scaled(smoke=15, default=300, paper=1_000)
 DISCRETE_TEST_EPISODES = scaled(smoke=3, default=20, paper=100)
-PPO_RUNS = scaled(smoke=1, default=2, paper=30)  # Stable-Baselines3 PPO runs (Task 4)
+PPO_RUNS = scaled(smoke=1, default=10, paper=30)  # Stable-Baselines3 PPO runs (Task 4)
 PPO_TEST_EPISODES = scaled(smoke=3, default=20, paper=100)
 PPO_STEPS = scaled(smoke=2_048, default=50_000, paper=50_000)  # env steps per PPO run (seed 001: 50k)
 WORKERS = scaled(smoke=1, default=None, paper=None)  # training processes (None: PGLAB_WORKERS or all cores)
@@ -56,6 +56,7 @@ import time
 from dataclasses import replace
 from statistics import NormalDist
 
+import gymnasium as gym
 import numpy as np
 import pandas as pd
 import torch
@@ -68,12 +69,14 @@ from pglab.analysis.lab01_reinforce_cartpole import (
     rollouts,
     score_samples,
     split_half_z,
+    steps_to_return,
     total_variance,
 )
 from pglab.checks import lab01_reinforce_cartpole as check
 from pglab.claims import Claims
 from pglab.envs.cartpole import ContinuousCartPoleEnv
 from pglab.plots import bar_chart, learning_curve, line_plot
+from pglab.stats import Ordering, all_of, runs_of
 from pglab.sweep import run_sweep
 
 torch.set_num_threads(1)
@@ -476,6 +479,9 @@ v20 = [relative.loc[20, c] for c in relative.columns]
 v80 = [relative.loc[80, c] for c in relative.columns]
 claims.check(
     "baseline_reduces_variance",
+    min_scale="default",
+    n=GRAD_SEEDS,
+    figure="q1_gradient_variance_vs_B",
     source="seed 002 §2; Sutton & Barto §13.4",
     statement="at the untrained policy a constant baseline B = 20 reduces the variance of the per-episode "
     "REINFORCE gradient",
@@ -485,6 +491,9 @@ claims.check(
 )
 claims.check(
     "best_B_near_mean_return",
+    min_scale="default",
+    n=GRAD_SEEDS,
+    figure="q1_gradient_variance_vs_B",
     source="seed 001 §2.4 (B ≈ mean return)",
     statement="the variance-optimal constant baseline lies between 5 and 30, near the mean return-to-go "
     "of the current (untrained) policy, far below seed 002's best B = 80",
@@ -495,6 +504,9 @@ claims.check(
 )
 claims.check(
     "large_B_increases_variance",
+    min_scale="default",
+    n=GRAD_SEEDS,
+    figure="q1_gradient_variance_vs_B",
     source="seed 002 §2 (B = 80 plateau); this lab",
     statement="B = 80 (above every return-to-go) increases the gradient variance at the untrained policy",
     expected="tr Cov(ĝ_80) / tr Cov(ĝ_0) > 2",
@@ -503,6 +515,9 @@ claims.check(
 )
 claims.check(
     "per_step_mean_bias",
+    min_scale="default",
+    n=GRAD_SEEDS,
+    figure="q1_gradient_variance_vs_B",
     source="this lab (seed 002 eq. 3 with the starter's per-step mean)",
     statement="with the per-step mean loss a constant baseline is not neutral: E[(1/T) Σ ∇ log π] ≠ 0, "
     "while the sum over steps has mean 0",
@@ -516,47 +531,68 @@ recent(4)
 # And the learning outcomes of Task 1, against the two reports (seed 002: the naive version is the worst,
 # standardizing helps a little, constant baselines help more, increasingly with B up to a plateau near 80).
 
+# %% [markdown]
+# Each claim below declares its rule before looking at the numbers: A beats B when the 95% bootstrap interval
+# of mean test return(A) − mean test return(B), over the N_RUNS independent runs of each arm, lies above 0
+# (`pglab.stats.Ordering`); below 0 is "not reproduced", an interval containing 0 is "inconclusive".
+
 # %%
 test = summary["test_return"]
-claims.check(
+test_runs = task1.scalars.set_index(["variant", "seed"])["test_mean_return"]
+higher = Ordering()
+
+
+def beats(a: str, b: str):
+    """The Ordering decision "variant a has a higher mean test return than variant b"."""
+    return higher.decide(runs_of(test_runs, a), runs_of(test_runs, b), names=(a, b))
+
+
+others = [v for v in variants if v != "no baseline"]
+claims.reproduction(
     "no_baseline_worst",
     source="seed 002 Fig. 1; seed 001 §5.1",
     statement="REINFORCE without a baseline has the lowest test return of the variants",
-    expected="no baseline < every other variant (mean over runs)",
+    decision=all_of(
+        [beats(v, "no baseline") for v in others],
+        "for every other variant V: " + higher.describe("V", "no baseline"),
+    ),
     measured=test.round(1).to_dict(),
-    holds=bool(test.idxmin() == "no baseline"),
+    figure="task1_test_returns",
 )
-claims.check(
+claims.reproduction(
     "constant_beats_none",
     source="seed 001 §5.2; seed 002 Fig. 1",
     statement="a constant baseline B = 20 beats no baseline",
-    expected="test return B = 20 > no baseline",
-    measured=[round(test["B = 20"], 1), round(test["no baseline"], 1)],
-    holds=bool(test["B = 20"] > test["no baseline"]),
+    decision=beats("B = 20", "no baseline"),
+    figure="task1_test_returns",
 )
-claims.check(
+claims.reproduction(
     "standardized_vs_constant",
     source="seed 002 Fig. 1",
-    statement="standardizing returns helps less than a constant baseline",
-    expected="no baseline < standardized < constant B = 20",
+    statement="standardizing returns helps, but less than a constant baseline: no baseline < standardized < B = 20",
+    decision=all_of([beats("standardized", "no baseline"), beats("B = 20", "standardized")]),
     measured=[round(test[k], 1) for k in ("no baseline", "standardized", "B = 20")],
-    holds=bool(test["no baseline"] < test["standardized"] < test["B = 20"]),
+    figure="task1_test_returns",
 )
-claims.check(
+claims.reproduction(
     "larger_B_better",
     source="seed 002 Fig. 1 (B in {20, 50, 80}, plateau near 80)",
-    statement="a larger constant baseline gives a better test return, up to a plateau",
-    expected="B = 80 ≥ B = 20",
+    statement=f"a larger constant baseline gives a better test return: B = 80 above B = 20 after {EPISODES} "
+    "episodes (replications/robot_learning_002 tests the same on seed 002's own 30 × 50,000-episode protocol)",
+    decision=beats("B = 80", "B = 20"),
     measured=[round(test[f"B = {b}"], 1) for b in (20, 50, 80)],
-    holds=bool(test["B = 80"] >= test["B = 20"]),
+    figure="task1_test_returns",
 )
-claims.check(
+claims.reproduction(
     "learned_baseline_best",
     source="seed 002 eq. 4 (state-dependent baseline); Sutton & Barto §13.4",
     statement="a learned state-value baseline beats every constant baseline and no baseline",
-    expected="learned > every other variant",
+    decision=all_of(
+        [beats("learned V(s)", v) for v in variants if v != "learned V(s)"],
+        "for every other variant V: " + higher.describe("learned V(s)", "V"),
+    ),
     measured=round(test["learned V(s)"], 1),
-    holds=bool(test.idxmax() == "learned V(s)"),
+    figure="task1_test_returns",
 )
 recent(5)
 
@@ -706,16 +742,26 @@ q3.scalars.groupby("variant")[["test_mean_return", "train_wall_s"]].mean().round
 # ±10 N pushes, REINFORCE learns within a few hundred episodes.
 
 # %%
-q3_first = q3.episodes[q3.episodes["episode"] < 50].groupby("variant")["return"].mean()
-q3_last = q3.episodes[q3.episodes["episode"] >= DISCRETE_EPISODES - 50].groupby("variant")["return"].mean()
-claims.check(
+block = max(DISCRETE_EPISODES // 6, 1)  # 50 of the default 300 episodes
+q3_runs = q3.episodes.groupby(["variant", "seed"])
+q3_first = q3_runs.apply(lambda run: run.nsmallest(block, "episode")["return"].mean())
+q3_last = q3_runs.apply(lambda run: run.nlargest(block, "episode")["return"].mean())
+learned_more = Ordering(paired=True)
+claims.reproduction(
     "discrete_reinforce_learns",
     source="seed 002 §2.1 (Q3); Sutton & Barto §13.3",
-    statement="REINFORCE with a categorical policy learns CartPole-v1: the last 50 training episodes average "
-    "at least 3× the first 50",
-    expected="last-50 / first-50 mean return ≥ 3 for both variants",
-    measured=(q3_last / q3_first).round(2).to_dict(),
-    holds=bool(((q3_last / q3_first) >= 3).all()),
+    statement=f"REINFORCE with a categorical policy learns CartPole-v1: in each variant the mean return of the "
+    f"last {block} training episodes is above that of the first {block}",
+    decision=all_of(
+        [
+            learned_more.decide(
+                runs_of(q3_last, v), runs_of(q3_first, v), names=(f"last {block}", f"first {block}")
+            )
+            for v in discrete
+        ]
+    ),
+    measured={v: [round(q3_first[v].mean(), 1), round(q3_last[v].mean(), 1)] for v in discrete},
+    figure="q3_discrete_learning_curves",
 )
 recent(1)
 
@@ -766,25 +812,54 @@ comparison.round(1)
 # together in one vectorised numpy engine, so a REINFORCE run costs only seconds of compute, while SB3 steps one
 # env through torch. Which method is "faster" in seconds depends on the implementation; in samples it does not.
 
+# %% [markdown]
+# "Fewer samples" needs a return to reach: we take the env's own `reward_threshold` (475, as for gymnasium's
+# CartPole-v1) and count, per run, the env steps until the mean training return of 10 consecutive episodes
+# first reaches it. (Gymnasium's "solved" averages 100 episodes; at 500 steps each that would be PPO's whole
+# budget.) Both methods get the same horizon, PPO's budget: a run that has not reached 475 within it counts as
+# the whole budget, whichever method it belongs to. The competitor is the REINFORCE variant with the fewest
+# median steps; the rule compares medians (robust to the capped runs).
+
 # %%
+threshold = gym.spec("pglab/ContinuousCartPole-v0").reward_threshold
+to_threshold = steps_to_return(
+    pd.concat([task1.episodes, ppo.episodes]), threshold=threshold, window=10, cap=PPO_STEPS
+)
+reinforce_steps = to_threshold.drop("SB3 PPO", level="variant").groupby("variant").median()
+fastest_reinforce = reinforce_steps.idxmin()
 best_reinforce = summary["test_return"].idxmax()
-ppo_row = comparison.loc["SB3 PPO"]
-claims.check(
+test_runs = pd.concat([test_runs, ppo.scalars.set_index(["variant", "seed"])["test_mean_return"]])
+claims.reproduction(
     "ppo_beats_reinforce",
     source="seed 002 Fig. 2; seed 001 §5.4",
     statement=f"PPO with SB3 defaults ({PPO_STEPS} env steps) reaches a higher test return than the best "
-    f"REINFORCE variant after {EPISODES} episodes",
-    expected="PPO > best REINFORCE variant",
-    measured={"SB3 PPO": round(ppo_row["test_return"], 1), best_reinforce: round(test[best_reinforce], 1)},
-    holds=bool(ppo_row["test_return"] > test[best_reinforce]),
+    f"REINFORCE variant ({best_reinforce}) after {EPISODES} episodes",
+    decision=beats("SB3 PPO", best_reinforce),
+    measured={
+        "SB3 PPO": round(test_runs["SB3 PPO"].mean(), 1),
+        best_reinforce: round(test[best_reinforce], 1),
+    },
+    figure="task4_ppo_vs_reinforce",
 )
-claims.check(
+claims.reproduction(
     "ppo_fewer_samples",
-    source="seed 002 Fig. 2-3 (actor-critic methods need far fewer episodes)",
-    statement="PPO uses fewer env steps than the best REINFORCE variant",
-    expected="env steps PPO < best REINFORCE variant",
-    measured=[round(ppo_row["env_steps_per_run"]), round(summary.loc[best_reinforce, "env_steps_per_run"])],
-    holds=bool(ppo_row["env_steps_per_run"] < summary.loc[best_reinforce, "env_steps_per_run"]),
+    source="seed 002 Fig. 2-3 (actor-critic methods need far fewer episodes); threshold: the env's reward_threshold",
+    statement=f"PPO needs fewer env steps than REINFORCE ({fastest_reinforce}, the fastest variant) until the "
+    f"mean training return of 10 consecutive episodes reaches {threshold:g}; runs that do not reach it within "
+    f"{PPO_STEPS} steps count as {PPO_STEPS}",
+    decision=Ordering(higher_is_better=False, statistic="median").decide(
+        runs_of(to_threshold, "SB3 PPO"),
+        runs_of(to_threshold, fastest_reinforce),
+        names=("PPO", fastest_reinforce),
+    ),
+    measured={
+        variant: {
+            "median steps": float(to_threshold[variant].median()),
+            "runs reaching it": f"{int((to_threshold[variant] < PPO_STEPS).sum())}/{len(to_threshold[variant])}",
+        }
+        for variant in ("SB3 PPO", fastest_reinforce)
+    },
+    figure="task4_ppo_vs_reinforce",
 )
 recent(2)
 

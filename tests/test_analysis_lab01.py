@@ -7,6 +7,7 @@ from dataclasses import replace
 
 import gymnasium as gym
 import numpy as np
+import pandas as pd
 import pytest
 import torch
 
@@ -19,6 +20,7 @@ from pglab.analysis.lab01_reinforce_cartpole import (
     rollouts,
     score_samples,
     split_half_z,
+    steps_to_return,
     total_variance,
 )
 from pglab.seeding import eval_seed
@@ -422,3 +424,38 @@ def test_split_half_z_is_large_for_a_nonzero_mean():
     z = split_half_z(mean + rng.standard_normal((400, 50)))
     assert z > 6
     assert split_half_z(-mean + rng.standard_normal((400, 50))) > 6  # a positive z for any non-zero mean
+
+
+def _episodes(variant: str, seed: int, returns: list[float]) -> pd.DataFrame:
+    return pd.DataFrame(
+        {
+            "variant": variant,
+            "seed": seed,
+            "episode": range(len(returns)),
+            "return": returns,
+            "length": [int(r) for r in returns],
+            "env_steps": np.cumsum([int(r) for r in returns]),
+        }
+    )
+
+
+def test_steps_to_return_counts_to_the_end_of_the_first_window_and_censors_at_the_cap():
+    frame = pd.concat(
+        [
+            # window 2, threshold 100: means 75, 125 -> reached at the end of episode 2, after 300 steps
+            _episodes("a", 0, [50, 100, 150, 10]),
+            _episodes("a", 1, [10, 30, 10, 190, 10]),  # means 20, 20, 100: reached at episode 3, 240 steps
+            _episodes("b", 0, [100, 100]),  # reached exactly at the threshold after 200 steps
+            _episodes("b", 1, [1, 2, 3]),  # never reached: the cap
+        ]
+    )
+    got = steps_to_return(frame, threshold=100, window=2, cap=250)  # run a0 reaches it beyond the cap
+    assert got.to_dict() == {("a", 0): 250, ("a", 1): 240, ("b", 0): 200, ("b", 1): 250}
+    got = steps_to_return(frame, threshold=100, window=2, cap=1_000)
+    assert got.to_dict() == {("a", 0): 300, ("a", 1): 240, ("b", 0): 200, ("b", 1): 1_000}
+
+
+@pytest.mark.parametrize(("window", "cap"), [(0, 10), (2.0, 10), (2, 0), (True, 10)])
+def test_steps_to_return_rejects_bad_window_or_cap(window, cap):
+    with pytest.raises(ValueError, match="steps_to_return: (window|cap)"):
+        steps_to_return(_episodes("a", 0, [1.0]), threshold=1, window=window, cap=cap)

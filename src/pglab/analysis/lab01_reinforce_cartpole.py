@@ -156,3 +156,27 @@ def split_half_z(estimates: np.ndarray) -> float:
     direction = estimates[:half].mean(axis=0)
     projections = estimates[half:] @ (direction / np.linalg.norm(direction))
     return float(projections.mean() / (projections.std(ddof=1) / np.sqrt(len(projections))))
+
+
+def steps_to_return(episodes: pd.DataFrame, threshold: float, window: int, cap: int) -> pd.Series:
+    """Per run, the env steps until the mean training return of ``window`` consecutive episodes first reaches
+    ``threshold``, counted at the end of that window; a run that does not reach it within ``cap`` steps counts
+    as ``cap``.
+
+    ``episodes`` is a sweep's tidy table (``variant, seed, episode, env_steps, return``, ``env_steps``
+    cumulative per run). One ``cap`` for every arm makes the censoring symmetric: arms with different budgets
+    are compared on the steps the smaller budget allows. Returns a Series indexed by ``(variant, seed)``.
+    """
+    if isinstance(window, bool) or not isinstance(window, int) or window < 1:
+        raise ValueError(f"steps_to_return: window must be an int >= 1, got {window!r}")
+    if isinstance(cap, bool) or not isinstance(cap, int) or cap < 1:
+        raise ValueError(f"steps_to_return: cap must be an int >= 1 (env steps), got {cap!r}")
+
+    def first_crossing(run: pd.DataFrame) -> int:
+        run = run.sort_values("episode")
+        rolling = run["return"].rolling(window).mean().to_numpy()
+        steps = run["env_steps"].to_numpy()
+        reached = np.flatnonzero((rolling >= threshold) & (steps <= cap))
+        return int(steps[reached[0]]) if len(reached) else cap
+
+    return episodes.groupby(["variant", "seed"])[["episode", "env_steps", "return"]].apply(first_crossing)
