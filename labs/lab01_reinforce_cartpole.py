@@ -27,7 +27,7 @@
 # with a measurement from this notebook.
 #
 # Run the notebook top to bottom. `PGLAB_SCALE=smoke` runs everything in about a minute (numbers are then
-# too small to mean much); the default scale takes about 4 minutes of compute on 2 cores (longer on a busy
+# too small to mean much); the default scale takes roughly 10 minutes of compute on 2 cores (longer on a busy
 # machine) and is what the answers refer to. Trained runs are cached: a second run of the notebook only redraws.
 
 # %% tags=["parameters"]
@@ -75,6 +75,7 @@ from pglab.analysis.lab01_reinforce_cartpole import (
 from pglab.checks import lab01_reinforce_cartpole as check
 from pglab.claims import Claims
 from pglab.envs.cartpole import ContinuousCartPoleEnv
+from pglab.notebook import markdown
 from pglab.plots import bar_chart, learning_curve, line_plot
 from pglab.stats import Ordering, all_of, runs_of
 from pglab.sweep import run_sweep
@@ -873,28 +874,49 @@ claims  # noqa: B018  (display the table)
 
 # %% [markdown]
 # ## Discussion
-# **What agrees with the sources.** The environment facts are exact: the lab's variance-5 Gaussian sends about
-# 65% of its actions into the ±1 N clip at μ = 0 (2Φ(−1/√5), confirmed by sampling and in the env), and ±1 N
+# **What agrees with the sources.** The environment facts are exact: the lab's variance-5 Gaussian sends
+# 2Φ(−1/√5) ≈ 65% of its actions into the ±1 N clip at μ = 0 (confirmed by sampling and in the env), and ±1 N
 # is enough to balance the pole (a linear feedback survives all 500 steps), so the task is hard for the
-# learner, not for the actuator. Task 1 reproduces the ordering of seed 002 Fig. 1 and seed 001 §5: REINFORCE
-# without a baseline does not learn at all within the budget (flat at ~40), standardized returns help a little,
-# constant baselines help more, and larger B (50, 80) did at least as well as B = 20 (seed 002's trend; with
-# 8 runs the three constant baselines overlap within their bootstrap bands). The learned value baseline, which
-# seed 002 only discusses (eq. 4), is the best REINFORCE variant, and SB3's PPO beats every REINFORCE variant
-# with about a tenth of the env steps (seed 001: PPO 500 ± 0; seed 002 Fig. 2). Categorical REINFORCE learns
-# CartPole-v1 within a few hundred episodes (Q3).
+# learner, not for the actuator. Task 1 tests the ordering of seed 002 Fig. 1 and seed 001 §5 (no baseline
+# worst, standardized returns a little better, constant baselines better still, larger B better up to a
+# plateau) and the learned value baseline that seed 002 only discusses (eq. 4); Task 4 tests PPO against the
+# best REINFORCE variant in test return and in env steps until the env's reward threshold. Each of those is a
+# reproduction decided by the 95% interval of a difference over independent runs (the claims table above has
+# n, the interval and the verdict; the numbers are rendered below). The larger-B claim is also tested on seed
+# 002's own protocol (30 runs × 50,000 episodes) in `replications/robot_learning_002`; the two can disagree,
+# because this lab stops after a few thousand episodes, where seed 002's curves still rise.
 #
 # **Where we differ or add.** (1) Budgets: seed 002 used 30 runs × 50,000 episodes (window 500), seed 001 one
-# run of 1,000 episodes; the default scale here is 8 runs × 2,000 episodes (`paper` runs seed 002's protocol).
+# run of 1,000 episodes; the default scale here is 10 runs × 2,000 episodes (`paper` runs seed 002's protocol).
 # (2) Seed 002 explains the gain from large B by variance reduction. Our measurement at the untrained policy
-# disagrees: the variance-optimal constant is B ≈ 12–13 and B = 80 multiplies the gradient variance by about 20,
-# yet B = 80 learns at least as well. With the starter's per-step mean loss, a constant baseline is not neutral
-# (measured z ≈ 3–6 for E[(1/T) Σ ∇ log π] ≠ 0, ≈ 1 for the sum over steps): it adds −B ∇E[1/T], a
-# survival bonus. That this bonus, not variance, explains the large-B results is our hypothesis; it fits both
-# measurements, but we did not train a sum-over-steps variant to test it (`ReinforceConfig` has no such option).
-# (3) Q2 is answered with hand-written controllers under the lab's noise, not with trained REINFORCE policies:
-# they show that the +1 reward cannot tell a ~2 N controller from a chattering one with over a hundred newtons
-# of mean force, and that the action penalty can. (4) Seed 002 reports actor-critic methods reaching higher
-# reward "in a fraction of the time"; in env steps that holds here, in wall-clock it does not, because pglab
-# trains REINFORCE runs in a batched numpy engine (a few seconds of compute per run) while SB3's PPO steps one
-# env through torch. Wall-clock comparisons say as much about the implementation as about the algorithm.
+# disagrees: the variance-optimal constant is far below 80, and B = 80 multiplies the gradient variance many
+# times over. With the starter's per-step mean loss, a constant baseline is not neutral (E[(1/T) Σ ∇ log π] ≠ 0,
+# while the sum over steps has mean 0): it adds −B ∇E[1/T], a survival bonus. That this bonus, not variance,
+# explains any large-B gain is our hypothesis; we did not train a sum-over-steps variant to test it
+# (`ReinforceConfig` has no such option). (3) Q2 is answered with hand-written controllers under the lab's
+# noise, not with trained REINFORCE policies: the +1 reward cannot tell a gentle controller from a chattering
+# one with many times its mean force, and the action penalty can. (4) Seed 002 reports actor-critic methods
+# reaching higher reward "in a fraction of the time"; in env steps that is the claim tested here, in wall-clock
+# pglab's batched numpy REINFORCE engine and SB3's torch PPO differ too much as implementations for the
+# comparison to say much about the algorithms.
+
+# %%
+verdict = {c.id: c.verdict for c in claims.items}
+test_text = ", ".join(f"{k} {v:.0f}" for k, v in test.items())
+ppo_median, reinforce_median = to_threshold["SB3 PPO"].median(), reinforce_steps[fastest_reinforce]
+z_step, z_sum = bias_z.iloc[:, 0], bias_z.iloc[:, 1]
+markdown(
+    f"**The numbers behind the discussion** ({claims.scale} scale, {N_RUNS} runs × {EPISODES} episodes per "
+    f"REINFORCE variant, {PPO_RUNS} PPO runs × {PPO_STEPS} steps). Mean test returns: {test_text}; SB3 PPO "
+    f"{test_runs['SB3 PPO'].mean():.0f}. No baseline ends at a training return of "
+    f"{summary.loc['no baseline', 'train_return_last_window']:.0f} (last {WINDOW} episodes).\n\n"
+    f"Verdicts: no baseline worst *{verdict['no_baseline_worst']}*; B = 20 above none "
+    f"*{verdict['constant_beats_none']}*; none < standardized < B = 20 *{verdict['standardized_vs_constant']}*; "
+    f"B = 80 above B = 20 *{verdict['larger_B_better']}*; learned V(s) best *{verdict['learned_baseline_best']}*; "
+    f"PPO above {best_reinforce} *{verdict['ppo_beats_reinforce']}*; PPO fewer steps to {threshold:g} "
+    f"*{verdict['ppo_fewer_samples']}* (median {ppo_median:.0f} vs {reinforce_median:.0f} for "
+    f"{fastest_reinforce}, capped at {PPO_STEPS}).\n\n"
+    f"At the untrained policy the variance-optimal B* is {min(best_b.values()):.1f}–{max(best_b.values()):.1f}, "
+    f"B = 80 multiplies the gradient variance by {min(v80):.1f}–{max(v80):.1f}, and the split-half z of the "
+    f"per-step mean is {z_step.min():.1f}–{z_step.max():.1f} (sum over steps: {z_sum.min():.1f}–{z_sum.max():.1f})."
+)
