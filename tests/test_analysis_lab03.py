@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from pglab.analysis.lab03_off_policy import episode_ratio, is_batches, ratio_second_moment, sample_episodes
+from pglab.analysis.lab03_off_policy import episode_ratio, is_batches, ratio_moment, sample_episodes
 from pglab.envs.corridor import corridor_policy, short_corridor_mdp
 from pglab.mdp import TabularMDP
 
@@ -36,12 +36,12 @@ def test_ratio_has_mean_one_and_reweights_to_the_target_value():
     assert abs(rho.mean() - 1) < 4 * rho.std(ddof=1) / math.sqrt(len(rho))
     assert abs((rho * g).mean() - corridor_start_value(0.6)) < 4 * (rho * g).std(ddof=1) / math.sqrt(len(rho))
     # E_b[rho^2] is finite at p = 0.6 (1.8038): the sample second moment agrees
-    assert (rho**2).mean() == pytest.approx(ratio_second_moment(mdp, pi, b), rel=0.1)
+    assert (rho**2).mean() == pytest.approx(ratio_moment(mdp, pi, b), rel=0.1)
 
 
-def test_ratio_second_moment_is_one_on_policy_and_matches_a_geometric_series():
+def test_ratio_moment_is_one_on_policy_and_matches_a_geometric_series():
     mdp = short_corridor_mdp()
-    assert ratio_second_moment(mdp, corridor_policy(0.3), corridor_policy(0.3)) == pytest.approx(1.0)
+    assert ratio_moment(mdp, corridor_policy(0.3), corridor_policy(0.3)) == pytest.approx(1.0)
     # one state: action 0 stays, action 1 ends. b = (1/2, 1/2), pi = (q, 1 - q): rho^2 per step 2 q^2 or
     # 2 (1 - q)^2, so E[rho^2] = sum_k (2 q^2 / 2)^k ... = 2(1-q)^2 / 2 / (1 - 2 q^2 / 2) * ... written out:
     # E = sum_k (1/2)^(k+1) (2q)^(2k) (2(1-q))^2 = 2 (1 - q)^2 / (1 - 2 q^2), finite iff q < 1/sqrt(2)
@@ -54,12 +54,12 @@ def test_ratio_second_moment_is_one_on_policy_and_matches_a_geometric_series():
     )
     b = np.array([[0.5, 0.5]])
     for q in (0.1, 0.5, 0.7):
-        assert ratio_second_moment(one, np.array([[q, 1 - q]]), b) == pytest.approx(
+        assert ratio_moment(one, np.array([[q, 1 - q]]), b) == pytest.approx(
             2 * (1 - q) ** 2 / (1 - 2 * q**2)
         )
-    assert ratio_second_moment(one, np.array([[0.75, 0.25]]), b) == math.inf
+    assert ratio_moment(one, np.array([[0.75, 0.25]]), b) == math.inf
     with pytest.raises(ValueError, match="never takes"):
-        ratio_second_moment(one, np.array([[0.5, 0.5]]), np.array([[1.0, 0.0]]))
+        ratio_moment(one, np.array([[0.5, 0.5]]), np.array([[1.0, 0.0]]))
 
 
 def test_is_batches_by_hand():

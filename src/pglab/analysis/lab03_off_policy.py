@@ -3,7 +3,7 @@
 Episodes are drawn from a behaviour policy b of a :class:`~pglab.mdp.TabularMDP` (rewards are the model's,
 deterministic per state and action, as in the corridor). The per-episode importance ratio
 rho = prod_t pi(A_t|S_t) / b(A_t|S_t) reweights a behaviour return into an unbiased estimate of the target's
-value; its second moment E_b[rho^2] is computed exactly here by a linear solve, and is infinite when the
+value; its moments E_b[rho^k] are computed exactly here by a linear solve, and is infinite when the
 weighted chain M[s, s'] = sum_a pi(a|s)^2 / b(a|s) P[a, s, s'] has spectral radius >= 1. Nothing here trains.
 """
 
@@ -55,17 +55,22 @@ def episode_ratio(pi, b, states, actions) -> float:
     return float(np.prod(pi[states, actions] / b[states, actions]))
 
 
-def ratio_second_moment(mdp: TabularMDP, pi, b) -> float:
-    """E_b[rho^2] of the whole-episode ratio from mu0 (gamma plays no role), ``inf`` if it diverges."""
+def ratio_moment(mdp: TabularMDP, pi, b, power: int = 2) -> float:
+    """E_b[rho^power] of the whole-episode ratio from mu0 (gamma plays no role), ``inf`` if it diverges.
+
+    Per step the ratio's power weighs b(a|s) by (pi/b)^power, i.e. the chain M[s, s'] = sum_a pi^power / b^(power-1)
+    P[a, s, s'] with exits through termination; the moment is mu0^T (I - M)^-1 exits when M's spectral radius < 1.
+    """
     pi, b = check_policy(mdp, pi, "pi"), check_policy(mdp, b, "b")
-    weights = np.divide(pi**2, b, out=np.zeros_like(pi), where=b > 0)  # (s, a)
+    power = check_int("ratio_moment", "power", power, 1)
     if np.any((b == 0) & (pi > 0)):
-        raise ValueError("ratio_second_moment: pi takes an action that b never takes (no coverage)")
+        raise ValueError("ratio_moment: pi takes an action that b never takes (no coverage)")
+    weights = np.divide(pi**power, b ** (power - 1), out=np.zeros_like(pi), where=b > 0)  # (s, a)
     M = np.einsum("sa,ast->st", weights, mdp.P)
     if np.max(np.abs(np.linalg.eigvals(M))) >= 1.0 - 1e-12:
         return float("inf")
-    ends = np.sum(weights * mdp.termination, axis=1)  # weight of leaving through each (s, a)
-    return float(mdp.mu0 @ np.linalg.solve(np.eye(mdp.n_states) - M, ends))
+    exits = np.sum(weights * mdp.termination, axis=1)
+    return float(mdp.mu0 @ np.linalg.solve(np.eye(mdp.n_states) - M, exits))
 
 
 def is_batches(returns, ratios, batch: int) -> pd.DataFrame:
