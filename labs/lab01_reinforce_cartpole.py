@@ -567,6 +567,7 @@ claims.reproduction(
     decision=beats("B = 20", "no baseline"),
     figure="task1_test_returns",
 )
+# %%
 claims.reproduction(
     "standardized_vs_constant",
     source="seed 002 Fig. 1",

@@ -179,6 +179,7 @@ claims.check(
     n=WALKS,
     figure="bias_variance_vs_n",
 )
+# %%
 claims.check(
     "mc_unbiased_td_biased_by_critic",
     source="Sutton & Barto §6.2, §13.5",

@@ -193,6 +193,7 @@ claims.check(
     ),
     n=EPISODES,
 )
+# %%
 near = corridor_policy(0.55)  # a target whose E_b[ρ⁴] is finite, so the sampled E_b[ρ²] has a standard error
 near_sq = np.array([episode_ratio(near, b, e.states, e.actions) for e in behaviour]) ** 2
 near_exact = ratio_moment(corridor, near, b)
@@ -385,6 +386,7 @@ line_plot(
     ylabel="A = Φᵀ D (I − γ P_π) Φ (TD diverges where A < 0)",
     hlines=[(0.0, "stability boundary")],
 )
+# %%
 off = a_frame[a_frame["weighting"].str.startswith("off")].set_index("π(a1)")["A"]
 on = a_frame[a_frame["weighting"].str.startswith("on")].set_index("π(a1)")["A"]
 ps = off.index.to_numpy()
