@@ -278,6 +278,10 @@ def standardized(v: np.ndarray, eps: float = 1e-8) -> np.ndarray:
 
 
 check.exercise_2(returns_to_go, standardized)
+### BEGIN HIDDEN TESTS
+long_episode = np.arange(500)  # graders: the cart-pole's 500 rewards of +1, against the closed form
+assert np.allclose(returns_to_go(np.ones(500), 0.98), (1 - 0.98 ** (500 - long_episode)) / (1 - 0.98))
+### END HIDDEN TESTS
 
 # %% [markdown]
 # Check against pglab's own functions on random rewards, and against the closed form for the cart-pole's
