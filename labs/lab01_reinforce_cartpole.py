@@ -571,6 +571,8 @@ claims.reproduction(
     decision=beats("B = 20", "no baseline"),
     figure="task1_test_returns",
 )
+recent(2)
+
 # %%
 claims.reproduction(
     "standardized_vs_constant",
@@ -600,7 +602,7 @@ claims.reproduction(
     measured=round(test["learned V(s)"], 1),
     figure="task1_test_returns",
 )
-recent(5)
+recent(3)
 
 # %% [markdown]
 # ## Questions 2.1 and 2.2: an unbounded action space with a +1 survival reward

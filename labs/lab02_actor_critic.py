@@ -39,7 +39,7 @@ WALKS = scaled(smoke=2_000, default=20_000, paper=200_000)  # sampled random wal
 RUNS = scaled(smoke=1, default=3, paper=10)  # runs per algorithm and env (Part 2; seed 004: 5)
 BUDGETS = scaled(
     smoke={"CartPole": Budget(4, 2, 2_000), "Acrobot": Budget(2, 1, 2_000)},
-    default={"CartPole": Budget(400, 150, 30_000), "Acrobot": Budget(200, 100, 30_000)},
+    default={"CartPole": Budget(400, 100, 30_000), "Acrobot": Budget(200, 60, 30_000)},
     paper={"CartPole": Budget(3_000, 700, 100_000), "Acrobot": Budget(3_000, 250, 100_000)},
 )  # per env: Budget(REINFORCE episodes, actor-critic episodes, PPO env steps); seed 004's own in `paper`
 TEST_EPISODES = scaled(smoke=2, default=10, paper=100)  # deterministic test episodes per run
@@ -179,6 +179,8 @@ claims.check(
     n=WALKS,
     figure="bias_variance_vs_n",
 )
+recent(1)
+
 # %%
 claims.check(
     "mc_unbiased_td_biased_by_critic",
@@ -210,7 +212,7 @@ claims.check(
     n=WALKS,
     figure="bias_variance_vs_n",
 )
-recent(3)
+recent(2)
 
 # %% [markdown]
 # **Question 1.** Why does the mean squared error of the TD target stay below the Monte-Carlo return's here,

@@ -193,6 +193,8 @@ claims.check(
     ),
     n=EPISODES,
 )
+recent(1)
+
 # %%
 near = corridor_policy(0.55)  # a target whose E_b[ρ⁴] is finite, so the sampled E_b[ρ²] has a standard error
 near_sq = np.array([episode_ratio(near, b, e.states, e.actions) for e in behaviour]) ** 2
@@ -221,7 +223,7 @@ claims.check(
     holds=bool(is_table.loc["weighted IS", "var"] < is_table.loc["ordinary IS", "var"]),
     n=len(batches),
 )
-recent(3)
+recent(2)
 
 # %% [markdown]
 # ## Part 2. Which objective does an off-policy actor-critic climb?
