@@ -298,7 +298,10 @@ for (env, algorithm, seed), run in episodes.groupby(["env", "algorithm", "seed"]
     count = np.nan if solved is None else float(solved)
     solved_rows.append({"env": env, "algorithm": algorithm, "seed": seed, "episodes to solve": count})
 solved = pd.DataFrame(solved_rows)
-table = scalars.groupby(["env", "algorithm"])[["test_mean_return", "env_steps", "train_wall_s"]].mean()
+table = scalars.groupby(["env", "algorithm"])[["test_mean_return", "train_wall_s"]].mean()
+table["env_steps"] = (
+    episodes.groupby(["env", "algorithm", "seed"])["length"].sum().groupby(["env", "algorithm"]).mean()
+)
 table["solved"] = solved.groupby(["env", "algorithm"])["episodes to solve"].apply(
     lambda s: f"{s.notna().sum()}/{len(s)}"
 )
