@@ -97,6 +97,13 @@ def test_threshold_gives_each_verdict_and_is_inclusive_at_a_cap():
     assert Threshold(250, "x", above=False).decide([50.0, 60, 70]).verdict == REPRODUCED
 
 
+def test_an_interval_touching_the_boundary_is_inconclusive():
+    """Censored medians often give a bound exactly at 0: that neither confirms nor refutes the ordering."""
+    tied = Ordering(statistic="median").decide([5.0, 5, 5, 5, 6], [5.0, 5, 5, 5, 5])
+    assert tied.interval[0] == 0 and tied.verdict == INCONCLUSIVE
+    assert Ordering(statistic="median").decide([5.0, 5, 5, 5, 5], [5.0, 5, 5, 5, 6]).verdict == INCONCLUSIVE
+
+
 def test_too_few_runs_are_inconclusive():
     decision = Threshold(0, "x").decide([5.0, 6.0])
     assert decision.verdict == INCONCLUSIVE and decision.interval is None and decision.n == 2

@@ -116,7 +116,7 @@ def _verdict(
         return INCONCLUSIVE
     low, high = interval
     inside = (low >= low_bound and high <= high_bound) if closed else (low > low_bound and high < high_bound)
-    outside = (high < low_bound or low > high_bound) if closed else (high <= low_bound or low >= high_bound)
+    outside = high < low_bound or low > high_bound  # an interval touching the boundary does not decide
     if inside:
         return REPRODUCED
     if outside:
