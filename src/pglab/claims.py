@@ -127,14 +127,25 @@ class Claims:
         source: str,
         statement: str,
         expected: str,
-        measured: Any,
-        holds: bool | None,
+        measured: Any = None,
+        holds: bool | None = None,
+        decision: Decision | None = None,
         rule: str | None = None,
         n: int | None = None,
         figure: str | None = None,
         min_scale: str = "smoke",
     ) -> Claim:
-        """Record an identity against an oracle; ``holds=None`` means it could not be checked."""
+        """Record an identity against an oracle: ``holds`` (None: could not be checked), or a ``decision`` of a
+        :mod:`pglab.stats` rule over runs ("pglab's X learns like library Y"), which holds only if the rule
+        establishes it (``reproduced``); an inconclusive interval fails, since the identity was not shown."""
+        interval = None
+        if decision is not None:
+            if holds is not None:
+                raise ValueError(f"claim {id!r}: give holds= or decision=, not both")
+            holds = decision.verdict == "reproduced"
+            rule, n = rule or decision.rule, decision.n
+            interval = None if decision.interval is None else [_plain(v) for v in decision.interval]
+            measured = decision.estimate if measured is None else measured
         if holds is None or not self._checked_at(min_scale):
             verdict = "not checked"
         else:
@@ -149,7 +160,7 @@ class Claims:
             "check",
             n,
             rule or expected,
-            None,
+            interval,
             figure,
         )
         return self._add(claim)
