@@ -10,7 +10,7 @@ import pytest
 
 from pglab.claims import CLAIM_KEYS, Claim, Claims, read_claims
 from pglab.plots import bar_chart, bootstrap_mean_ci, learning_curve
-from pglab.stats import Threshold
+from pglab.stats import Equivalence, Threshold
 
 
 def test_claims_verdicts_and_json_schema(tmp_path):
@@ -45,6 +45,19 @@ def test_claims_verdicts_and_json_schema(tmp_path):
     assert data[3]["measured"] == 465.0 and "400" in data[3]["rule"]
     assert [c.id for c in read_claims(tmp_path / "claims.json")] == ["c1", "c2", "c3", "c4", "c5", "c6"]
     assert claims.counts()["reproduction"]["reproduced"] == 1 and claims.counts()["check"]["fails"] == 1
+
+
+def test_a_check_decided_by_a_rule_holds_only_if_the_rule_establishes_it():
+    claims = Claims("nb", scale="default")
+    close = Equivalence(10, "test").decide([100.0, 101, 99, 100], target=100)
+    unsure = Equivalence(10, "test").decide([50.0, 150, 100, 100], target=100)
+    assert claims.check("a", source="SB3", statement="s", expected="e", decision=close).verdict == "holds"
+    claim = claims.check("b", source="SB3", statement="s", expected="e", decision=unsure)
+    assert (
+        claim.verdict == "fails" and claim.n == 4 and claim.interval is not None and claim.rule == unsure.rule
+    )
+    with pytest.raises(ValueError, match="not both"):
+        claims.check("c", source="SB3", statement="s", expected="e", decision=close, holds=True)
 
 
 def test_smoke_scale_leaves_learning_claims_unchecked():
