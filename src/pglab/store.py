@@ -85,8 +85,23 @@ class ResultStore:
     def exists(self, config: Any, seed: int) -> bool:
         return self.path(config, seed).is_file()
 
-    def put(self, config: Any, seed: int, result: RunResult, wall_s: float) -> Path:
-        """Write one run atomically (temporary file in the same folder, then rename)."""
+    def check_writable(self) -> None:
+        """Fail before training, not after: create and remove a probe file in the store's folder."""
+        try:
+            self.root.mkdir(parents=True, exist_ok=True)
+            fd, probe = tempfile.mkstemp(prefix=".probe-", dir=self.root)
+            os.close(fd)
+            Path(probe).unlink()
+        except OSError as err:
+            raise OSError(f"results folder {self.root} is not writable: {err.strerror or err}") from None
+
+    def put(
+        self, config: Any, seed: int, result: RunResult, wall_s: float, trainer: str | None = None
+    ) -> Path:
+        """Write one run atomically (temporary file in the same folder, then rename).
+
+        ``trainer`` records how the run was trained: ``"single"``, ``"run_many"`` or ``"run_group"``.
+        """
         payload = {
             "episodes": _frame_to_json(result.episodes),
             "tables": {name: _frame_to_json(t) for name, t in result.tables.items()},
@@ -103,6 +118,7 @@ class ResultStore:
                 "commit": git_commit(),
                 "versions": package_versions(),
                 "wall_s": float(wall_s),
+                "trainer": trainer,
                 "finished": datetime.now(UTC).isoformat(timespec="seconds"),
             },
             "payload_sha256": hashlib.sha256(payload_text.encode()).hexdigest(),
