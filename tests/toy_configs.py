@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -44,6 +45,28 @@ class BatchedCountingConfig(CountingConfig):
         with Path(self.log).open("a") as handle:
             handle.write(f"many {' '.join(map(str, seeds))}\n")
         return [_random_run(s, self.episodes) for s in seeds]
+
+
+@dataclass(frozen=True)
+class AnnouncingConfig(CountingConfig):
+    """Also writes ``start <seed> <pid>`` before training, so a test can kill the worker process training it."""
+
+    def run(self, seed: int) -> RunResult:
+        with Path(self.log).open("a") as handle:
+            handle.write(f"start {seed} {os.getpid()}\n")
+        return super().run(seed)
+
+
+@dataclass(frozen=True)
+class FailingConfig(CountingConfig):
+    """Raises for seed ``fail_seed`` (a config that breaks mid-sweep); other seeds train as usual."""
+
+    fail_seed: int = 1
+
+    def run(self, seed: int) -> RunResult:
+        if seed == self.fail_seed:
+            raise ValueError(f"FailingConfig fails for seed {seed}")
+        return super().run(seed)
 
 
 def calls(log: str | Path) -> list[str]:

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import ctypes
 import dataclasses
+import itertools
 import logging
 import multiprocessing
 import os
@@ -365,13 +366,18 @@ def _dask_executor(scheduler: str) -> Iterator[tuple[Executor, int]]:
 
 
 class _SweepLog:
-    """``<results>/logs/sweep-<UTC time>-<pid>.log``: start, each finished task, errors, end."""
+    """``<results>/logs/sweep-<UTC time>-<pid>[-n].log``: start, each finished task, errors, end."""
 
     def __init__(self, folder: Path) -> None:
         folder.mkdir(parents=True, exist_ok=True)
-        stamp = datetime.now(UTC).strftime("%Y%m%dT%H%M%S")
-        self.path = folder / f"sweep-{stamp}Z-{os.getpid()}.log"
-        self._file = self.path.open("a", encoding="utf-8")
+        stem = f"sweep-{datetime.now(UTC).strftime('%Y%m%dT%H%M%S')}Z-{os.getpid()}"
+        for attempt in itertools.count():  # two sweeps in one second get two files
+            self.path = folder / (f"{stem}.log" if attempt == 0 else f"{stem}-{attempt}.log")
+            try:
+                self._file = self.path.open("x", encoding="utf-8")
+                break
+            except FileExistsError:
+                continue
 
     def write(self, message: str) -> None:
         now = datetime.now(UTC).isoformat(timespec="seconds")
