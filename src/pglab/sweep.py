@@ -16,7 +16,8 @@ Where tasks run (every backend is a :class:`concurrent.futures.Executor`, so the
   ``SLURMCluster`` (see the README), through ``Client.get_executor()``.
 
 Ctrl-C stops a sweep within about a second: workers are stopped, finished runs are kept, and
-``KeyboardInterrupt`` is re-raised after saying so. Each sweep writes a log under ``<results>/logs/``.
+``KeyboardInterrupt`` is re-raised after saying so (Ctrl-C is ignored in the seconds a ``local:N`` cluster
+takes to start). Each sweep writes a log under ``<results>/logs/``.
 """
 
 from __future__ import annotations
@@ -354,6 +355,8 @@ def _dask_executor(scheduler: str) -> Iterator[tuple[Executor, int]]:
                 )
             stack.callback(cluster.close)
         client = stack.enter_context(Client(cluster if local else scheduler))
+        if not client.nthreads():  # e.g. SLURM jobs still queued: tasks could not start anyway
+            client.wait_for_workers(1)
         executor = client.get_executor(pure=False)
         try:
             yield executor, sum(client.nthreads().values())
