@@ -288,6 +288,7 @@ class _ProcessPool(ProcessPoolExecutor):
 
     def stop_now(self) -> None:
         """Cancel queued tasks and end running ones now (``shutdown`` would wait for them to finish)."""
+        # _processes is private (Python 3.14 adds terminate_workers() for this); shutdown() clears it
         processes = list((self._processes or {}).values())
         self.shutdown(wait=False, cancel_futures=True)
         for process in processes:
@@ -363,7 +364,7 @@ def _dask_executor(scheduler: str) -> Iterator[tuple[Executor, int]]:
         except BaseException:
             executor.shutdown(wait=False)  # cancels what is still queued or running
             if local:  # a closing worker waits for its running task; this cluster's workers are ours to stop
-                for pid in client.run(os.getpid).values():
+                for pid in client.run(os.getpid, on_error="ignore").values():
                     os.kill(pid, signal.SIGKILL)
             raise
 
@@ -496,14 +497,15 @@ def run_sweep(
     except Exception as err:
         log.write(f"aborted: {type(err).__name__}: {err}")
         raise
-    finally:
-        bar.close()
+    else:
         if errors:
             log.write(f"end: {len(errors)} tasks failed; {result.trained} runs trained and kept")
-        elif len(result.runs) == len(seeds) * len(configs):
+        else:
             log.write(
                 f"end: {result.trained} trained, {reused} reused in {time.perf_counter() - start:.1f} s"
             )
+    finally:
+        bar.close()
         log.close()
     if errors:
         errors[0].add_note(f"{len(errors)} sweep tasks failed; every other run is stored (log: {log.path})")
