@@ -15,6 +15,8 @@ $(VENV)/.installed: pyproject.toml constraints.txt
 	$(PY) -m pip install --quiet torch==2.13.0
 	$(PY) -m pip install --quiet -c constraints.txt -e ".[dev]"
 	$(PY) -m ipykernel install --sys-prefix --name pglab --display-name "Python (pglab)" > /dev/null
+	@command -v chromium > /dev/null || echo "note: tests/test_browser.py needs Debian's chromium" \
+		"(sudo apt-get install -y chromium; .ci/run installs it); without it that test skips"
 	touch $@
 
 test: setup

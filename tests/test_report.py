@@ -1,15 +1,18 @@
-"""The report pipeline on a throw-away project: execution, failure reporting, caching, smoke isolation."""
+"""The report pipeline on a throw-away project: execution, failure reporting, the committed manifest (a fresh
+clone is up to date), the site's pages and links, the claims schema read defensively, smoke isolation."""
 
 from __future__ import annotations
 
 import json
+import shutil
 import textwrap
+from collections import Counter
 
 import pytest
 
 from pglab import report
 
-GOOD = textwrap.dedent("""\
+HEADER = textwrap.dedent("""\
     # ---
     # jupyter:
     #   jupytext:
@@ -22,6 +25,9 @@ GOOD = textwrap.dedent("""\
     #     name: python3
     # ---
 
+    """)
+
+GOOD = HEADER + textwrap.dedent("""\
     # %% [markdown]
     # # A good notebook
     # Source: a test.
@@ -46,6 +52,37 @@ GOOD = textwrap.dedent("""\
     # Everything agrees.
     """)
 
+NEW_SCHEMA = HEADER + textwrap.dedent("""\
+    # %% [markdown]
+    # # Claims in the new schema
+    # Written as raw JSON, so the report is tested against the schema, not against one claims module.
+
+    # %% tags=["parameters"]
+    import json
+    import pandas as pd
+    from pglab.experiment import figure_dir
+    from pglab.plots import bar_chart
+    out = figure_dir("new_schema")
+
+    # %%
+    print("before the figure")
+
+    # %%
+    bar_chart(pd.DataFrame({"v": ["a", "b"], "y": [1.0, 2.0]}), out / "bars", title="t", x="v", y="y", ylabel="y")
+
+    # %%
+    base = {"source": "doc, Fig. 1", "statement": "s", "expected": "e", "measured": 1.5}
+    claims = [
+        {**base, "id": "exact", "kind": "check", "verdict": "holds", "n": None, "rule": "equal to 1e-12",
+         "interval": None, "figure": "bars"},
+        {**base, "id": "ordering", "kind": "reproduction", "verdict": "inconclusive", "n": 5,
+         "rule": "95% CI of the difference above 0", "interval": [-0.5, 1.25], "figure": "bars"},
+        {**base, "id": "unknown_figure", "kind": "reproduction", "verdict": "not reproduced", "n": 5,
+         "rule": "r", "interval": [1, 2], "figure": "no_such_figure"},
+    ]
+    (out / "claims.json").write_text(json.dumps(claims))
+    """)
+
 BAD = GOOD.replace("# # A good notebook", "# # A bad notebook").replace(
     "N = scaled(smoke=2, default=3, paper=4)", "N = 1\nraise RuntimeError('boom in the parameters cell')"
 )
@@ -60,29 +97,103 @@ def project(tmp_path, monkeypatch):
     return tmp_path
 
 
-def test_report_builds_caches_and_keeps_smoke_apart(project):
+def _statuses(readme: str) -> dict[str, str]:
+    """notebook -> status, from the README's notebook table."""
+    rows = [line.split("|") for line in readme.splitlines() if line.startswith("| [")]
+    return {row[1].strip().split("]")[0][1:]: row[2].strip() for row in rows}
+
+
+def _no_execution(monkeypatch) -> None:
+    def refuse(run, *args, **kwargs):
+        raise AssertionError(f"{run.name} was executed although nothing changed")
+
+    monkeypatch.setattr(report, "_execute", refuse)
+
+
+def test_site_pages_figures_and_a_second_build_that_changes_nothing(project, monkeypatch, capsys):
+    (project / "replications" / "new_schema.py").write_text(NEW_SCHEMA)
     assert report.build("default", quiet=True) == 0
-    readme = (project / "report" / "README.md").read_text()
-    assert "| good | n | test | N is the scale's value | 3 at default | 3 | **reproduced** |" in readme
-    assert "![bars](../figures/good/bars.png)" in readme and "Everything agrees." in readme
-    assert "commit:" in readme and "CPU:" in readme and (project / "report" / "index.html").is_file()
-    assert (project / "figures" / "good" / "bars.csv").is_file()
-    cache = json.loads((project / "build" / "report-cache" / "default" / "good.json").read_text())
-    first_seconds = cache["seconds"]
+    site = project / "report"
+    readme = (site / "README.md").read_text()
+    assert (
+        "| n | reproduction | test | N is the scale's value | 3 at default | 3 | **reproduced** |" in readme
+    )
+    assert "| exact | check | doc, Fig. 1 | s | e | 1.5 | **holds** |" in readme
+    # GitHub keeps underscores in heading anchors: "## new_schema" is #new_schema
+    assert "| [new_schema](#new_schema) | executed |" in readme and "\n## new_schema\n" in readme
+    assert "![bars](figures/good/bars.png)" in readme and "Everything agrees." in readme
+    assert (site / "figures" / "good" / "bars.png").read_bytes() == (
+        project / "figures" / "good" / "bars.png"
+    ).read_bytes()
 
-    import time
+    index = (site / "index.html").read_text()
+    assert "Reproductions" in index and "Checks" in index
+    assert '<span class="chip v-holds">1 holds</span>' in index  # the check, counted apart
+    assert '<span class="chip v-reproduced">1 reproduced</span>' in index
+    assert '<span class="chip v-inconclusive">1 inconclusive</span>' in index
+    assert 'href="new_schema.html"' in index and 'href="good.html"' in index
 
-    start = time.perf_counter()
+    page = (site / "new_schema.html").read_text()
+    assert "before the figure" in page  # the executed notebook's output
+    assert page.index("before the figure") < page.index(
+        'id="fig-bars"'
+    )  # inline, under the cell that drew it
+    assert page.index('id="claims"') < page.index("before the figure")  # claims first
+    assert '<a href="#fig-bars"' in page and "unknown_figure</td>" in page  # no link to a missing figure
+    assert "[-0.5, 1.25]" in page and "95% CI of the difference above 0" in page
+    assert "data:image/png;base64" not in page  # figures are files
+    assert "://" not in page.replace("http://www.w3.org", "")  # nothing outside the site
+
+    manifest = json.loads((site / "manifest.json").read_text())
+    assert manifest["notebooks"]["good"]["hash"] == report.content_hash(
+        project / "labs" / "good.py", "default"
+    )
+    assert manifest["site"] == report.site_hash()
+
+    before = {p: p.stat().st_mtime_ns for p in site.rglob("*")}
+    _no_execution(monkeypatch)
+    capsys.readouterr()
+    assert report.build("default") == 0
+    assert "nothing changed: all 2 notebooks match" in capsys.readouterr().out
+    assert {p: p.stat().st_mtime_ns for p in site.rglob("*")} == before
+
+
+def test_fresh_clone_is_up_to_date_and_one_changed_notebook_reexecutes_alone(project, tmp_path, monkeypatch):
+    (project / "replications" / "new_schema.py").write_text(NEW_SCHEMA)
     assert report.build("default", quiet=True) == 0
-    assert time.perf_counter() - start < 0.1 * first_seconds + 0.5
-    assert "| [good](#good) | cached |" in (project / "report" / "README.md").read_text()
+    clone = tmp_path / "clone"  # what git tracks: sources, figures/, report/ (not build/)
+    for folder in ("labs", "replications", "figures", "report"):
+        shutil.copytree(project / folder, clone / folder)
+    monkeypatch.setenv("PGLAB_ROOT", str(clone))
+    with monkeypatch.context() as patched:
+        _no_execution(patched)
+        assert report.build("default", quiet=True) == 0
 
+    kept = (clone / "report" / "new_schema.html").read_text()
+    (clone / "labs" / "good.py").write_text(GOOD + "\n# %% [markdown]\n# A new closing remark.\n")
+    assert report.build("default", quiet=True) == 0
+    readme = (clone / "report" / "README.md").read_text()
+    assert _statuses(readme) == {"good": "executed", "new_schema": "cached"}
+    assert "A new closing remark." in (clone / "report" / "good.html").read_text()
+    assert (clone / "report" / "new_schema.html").read_text() == kept  # no executed copy here: kept
+
+    assert report.build("default", force=True, quiet=True) == 0
+    assert _statuses((clone / "report" / "README.md").read_text()) == {
+        "good": "executed",
+        "new_schema": "executed",
+    }
+
+
+def test_smoke_writes_only_under_build(project):
+    assert report.build("default", quiet=True) == 0
     before = {p: p.stat().st_mtime_ns for p in (project / "figures").rglob("*")}
+    committed = {p: p.stat().st_mtime_ns for p in (project / "report").rglob("*")}
     assert report.build("smoke", quiet=True) == 0
     assert {p: p.stat().st_mtime_ns for p in (project / "figures").rglob("*")} == before
+    assert {p: p.stat().st_mtime_ns for p in (project / "report").rglob("*")} == committed
     smoke_readme = (project / "build" / "smoke" / "report" / "README.md").read_text()
-    assert (
-        "| good | n | test | N is the scale's value | 3 at default | 2 | **not reproduced** |" in smoke_readme
+    assert "| n | reproduction | test | N is the scale's value | 3 at default | 2 | **not reproduced** |" in (
+        smoke_readme
     )
 
 
@@ -90,13 +201,14 @@ def test_failing_notebook_is_named_and_the_rest_still_builds(project):
     (project / "replications" / "bad.py").write_text(BAD)
     assert report.build("default", quiet=True) == 1
     readme = (project / "report" / "README.md").read_text()
-    assert "| [bad](#bad) | failed |" in readme and "| [good](#good) | executed |" in readme
+    assert _statuses(readme) == {"good": "executed", "bad": "failed"}
     expected = (
         "bad.py failed in cell 1 (`from pglab.experiment import current_scale, figure_dir, scaled`): "
         "RuntimeError: boom in the parameters cell"
     )
-    assert expected in readme
-    assert "| good | n |" in readme
+    assert expected in readme and expected in (project / "report" / "bad.html").read_text()
+    assert "| n |" in readme
+    assert "bad" not in json.loads((project / "report" / "manifest.json").read_text())["notebooks"]
 
 
 def test_unknown_scale_and_notebook_are_clear_errors(project):
@@ -110,7 +222,49 @@ def test_only_executes_the_selected_notebook_but_lists_all(project):
     (project / "replications" / "bad.py").write_text(BAD)
     assert report.build("default", only=["good"], quiet=True) == 0
     readme = (project / "report" / "README.md").read_text()
-    assert "| [good](#good) | executed |" in readme and "| [bad](#bad) | not built |" in readme
+    assert _statuses(readme) == {"good": "executed", "bad": "not built"}
+
+
+def test_claims_are_read_defensively_and_reproductions_and_checks_tallied_apart(tmp_path):
+    old = {
+        "id": "a",
+        "source": "s",
+        "statement": "t",
+        "expected": "e",
+        "measured": 1,
+        "verdict": "reproduced",
+    }
+    new = {**old, "id": "b", "kind": "check", "verdict": "fails", "n": 3, "rule": "r", "interval": [0, 1]}
+    path = tmp_path / "claims.json"
+    path.write_text(json.dumps([old, new]))
+    first, second = report.read_claim_records(path)
+    assert first == {**old, "kind": "reproduction", "n": None, "rule": None, "interval": None, "figure": None}
+    assert second == {**new, "figure": None}
+    reproductions, checks = report.tally([first, second])
+    assert reproductions == {"reproduced": 1, "not reproduced": 0, "inconclusive": 0, "not checked": 0}
+    assert checks == {"holds": 0, "fails": 1, "not checked": 0}
+
+    path.write_text(json.dumps([{**new, "verdict": "reproduced"}]))
+    with pytest.raises(ValueError, match=r"claim 'b' of kind 'check' has verdict 'reproduced'; allowed: \("):
+        report.read_claim_records(path)
+    path.write_text(json.dumps([{"id": "c", "verdict": "holds"}]))
+    with pytest.raises(
+        ValueError, match=r"claim 'c' lacks \['source', 'statement', 'expected', 'measured'\]"
+    ):
+        report.read_claim_records(path)
+
+
+def test_github_slug_matches_githubs_heading_anchors():
+    """Anchors as GitHub renders them (github-slugger): lower case, punctuation dropped, each space a hyphen,
+    underscores and non-ASCII letters kept, repeats numbered."""
+    assert report.github_slug("Provenance") == "provenance"
+    assert report.github_slug("robot_learning_002") == "robot_learning_002"
+    assert report.github_slug("Hello, World!") == "hello-world"
+    assert report.github_slug("Figs. 3–5 (seed 001)") == "figs-35-seed-001"
+    assert report.github_slug("`pglab report` a - b") == "pglab-report-a---b"
+    assert report.github_slug("Über Größe") == "über-größe"
+    taken = Counter()
+    assert [report.github_slug("Claims", taken) for _ in range(3)] == ["claims", "claims-1", "claims-2"]
 
 
 def test_each_scale_writes_its_own_folders(project):
