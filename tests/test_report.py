@@ -71,6 +71,10 @@ NEW_SCHEMA = HEADER + textwrap.dedent("""\
     bar_chart(pd.DataFrame({"v": ["a", "b"], "y": [1.0, 2.0]}), out / "bars", title="t", x="v", y="y", ylabel="y")
 
     # %%
+    from IPython.display import Image
+    Image(filename=str(out / "bars.png"))  # an image output: the page links it as a file
+
+    # %%
     base = {"source": "doc, Fig. 1", "statement": "s", "expected": "e", "measured": 1.5}
     claims = [
         {**base, "id": "exact", "kind": "check", "verdict": "holds", "n": None, "rule": "equal to 1e-12",
@@ -141,7 +145,9 @@ def test_site_pages_figures_and_a_second_build_that_changes_nothing(project, mon
     assert page.index('id="claims"') < page.index("before the figure")  # claims first
     assert '<a href="#fig-bars"' in page and "unknown_figure</td>" in page  # no link to a missing figure
     assert "[-0.5, 1.25]" in page and "95% CI of the difference above 0" in page
-    assert "data:image/png;base64" not in page  # figures are files
+    assert "data:image/png;base64" not in page  # figures and image outputs are files
+    outputs = list((site / "outputs" / "new_schema").glob("*.png"))
+    assert len(outputs) == 1 and f'src="outputs/new_schema/{outputs[0].name}"' in page
     assert "://" not in page.replace("http://www.w3.org", "")  # nothing outside the site
 
     manifest = json.loads((site / "manifest.json").read_text())

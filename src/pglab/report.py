@@ -325,16 +325,23 @@ def build(
         if claims_file.is_file() and run.status != "failed":
             run.claims = read_claim_records(claims_file)
         run.figures = sorted(figure_dir(run.name, scale).glob("*.png"))
-    kept = write_site(
-        runs, scale, time.perf_counter() - started, rerender=force or manifest.get("site") != site
-    )
+    kept = write_site(runs, scale, time.perf_counter() - started, rerender=manifest.get("site") != site)
     manifest = {
         "scale": scale,
         "site": site if not kept else manifest.get("site"),
         "notebooks": {name: recorded[name] for name in sorted(recorded)},
     }
     _write_atomic(out / MANIFEST, json.dumps(manifest, indent=2) + "\n")
-    return sum(r.status == "failed" for r in runs)
+    failed = sum(r.status == "failed" for r in runs)
+    if not quiet:
+        if kept:
+            print(
+                f"[pglab report] kept the pages of {kept} from older site code: their executed notebooks "
+                f"are not in {build_root()}; `--force --only {' '.join(kept)}` renders them anew",
+                flush=True,
+            )
+        print(f"[pglab report] wrote {out}; {failed} notebook(s) failed", flush=True)
+    return failed
 
 
 def _execute(
@@ -489,17 +496,16 @@ def write_site(runs: list[NotebookRun], scale: str, seconds: float, rerender: bo
 def _notebook_exporter():
     """nbconvert's HTML exporter with the site's template; output images become files, not base64."""
     from nbconvert import HTMLExporter
-    from traitlets.config import Config
+    from nbconvert.preprocessors import ExtractOutputPreprocessor
 
-    config = Config()
-    config.ExtractOutputPreprocessor.enabled = True
-    return HTMLExporter(
-        config=config,
+    exporter = HTMLExporter(
         template_file="notebook.html.j2",
         extra_template_paths=[str(TEMPLATES)],
         exclude_input_prompt=True,
         exclude_output_prompt=True,
     )
+    exporter.register_preprocessor(ExtractOutputPreprocessor, enabled=True)
+    return exporter
 
 
 def _jupyterlab_css(exporter) -> str:
@@ -631,7 +637,6 @@ def main(argv: list[str] | None = None) -> int:
         execute_notebook(args.execute_one, scale, args.output, args.cell_timeout)
         return 0
     failed = build(scale, args.only, args.force, args.cell_timeout, args.notebook_timeout)
-    print(f"[pglab report] wrote {report_dir(scale)}; {failed} notebook(s) failed")
     return 1 if failed else 0
 
 
