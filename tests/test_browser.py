@@ -1,10 +1,11 @@
 """The report site in a real browser (Debian's chromium driven by Playwright), at 1280×800 and 390×844.
 
 On a site built from a throw-away project, and on the committed ``report/`` when present, each page is
-opened from a copy of the site folder alone (so a link outside it fails) and checked: every internal link
-resolves to a file and, with a fragment, to an element of it; every image loads; the page does not overflow
-horizontally; every verdict chip can be scrolled into view and shows its whole text. Screenshots go to
-``build/browser/``. Without chromium the test skips, except under ``CI=true``, where that is a failure.
+opened from a copy of the site folder alone (so a link outside it fails) and checked: every resource is a file
+of the site, every internal link resolves to one and, with a fragment, to an element of it (links to the web
+are allowed); every image loads; the page does not overflow horizontally; every verdict chip can be scrolled
+into view and shows its whole text. Screenshots go to ``build/browser/``. Without chromium the test skips,
+except under ``CI=true``, where that is a failure.
 """
 
 from __future__ import annotations
@@ -28,10 +29,10 @@ VERDICTS = set(report.REPRODUCTION_VERDICTS) | set(report.CHECK_VERDICTS)
 
 AUDIT_JS = """() => {
   const root = document.documentElement;
-  const refs = [...document.querySelectorAll('[href], [src]')].map(
-    el => el.getAttribute('href') ?? el.getAttribute('src'));
-  const links = [...document.querySelectorAll('a[href], link[href], img[src], script[src]')].map(
-    el => el.href || el.src);
+  const resources = [...document.querySelectorAll('[src], link[href]')].map(
+    el => el.getAttribute('src') ?? el.getAttribute('href'));
+  const links = [...document.querySelectorAll('a[href], link[href], [src]')].map(el => el.href || el.src)
+    .filter(url => !/^(https?|mailto):/.test(url));  // hyperlinks to the web are fine, resources are not
   const images = [...document.images].map(img => ({src: img.getAttribute('src'),
     ok: img.complete && img.naturalWidth > 0}));
   const chips = [...document.querySelectorAll('.chip')].map(chip => {
@@ -44,7 +45,7 @@ AUDIT_JS = """() => {
         && !!hit && chip.contains(hit)};
   });
   window.scrollTo(0, 0);
-  return {refs, links, images, chips, ids: [...document.querySelectorAll('[id]')].map(e => e.id),
+  return {resources, links, images, chips, ids: [...document.querySelectorAll('[id]')].map(e => e.id),
     scrollWidth: root.scrollWidth, clientWidth: root.clientWidth};
 }"""
 
@@ -89,7 +90,7 @@ def audit_site(browser, site: Path, label: str, expected_claims: int) -> None:
             problems += [
                 f"{where}: image {img['src']} did not load" for img in found["images"] if not img["ok"]
             ]
-            problems += [f"{where}: external reference {ref}" for ref in found["refs"] if "//" in ref]
+            problems += [f"{where}: external resource {ref}" for ref in found["resources"] if "//" in ref]
             for chip in found["chips"]:
                 if chip["text"].lstrip("0123456789 ") not in VERDICTS:
                     problems.append(f"{where}: chip {chip['text']!r} names no verdict")

@@ -466,6 +466,9 @@ def write_site(runs: list[NotebookRun], scale: str, seconds: float, rerender: bo
         "checks": checks,
         "failed": sum(r.status == "failed" for r in runs),
         "notebooks": [_notebook_context(run, figure_src[run.name]) for run in runs],
+        "paper": "paper/index.html"
+        if scale == "default" and (out / "paper" / "index.html").is_file()
+        else None,
         "provenance": {
             "commit": git_commit(),
             "scale": scale,
