@@ -171,8 +171,7 @@ LONG = (
         "for i in range(29):\n"
         '    claims.check(f"a_rather_long_claim_identifier_{i}", source="a source document, Sec. 3.4, Figs. 1–2",\n'
         '                 statement="a long statement " * 12, expected="within ±5% of the value in the table " * 2,\n'
-        '                 measured={"alpha": [0.123456, 1.5, 2.25], "beta": "x" * 60}, holds=i % 3 != 0,\n'
-        '                 min_scale="smoke")\n'
+        '                 measured={"alpha": [0.123456, 1.5, 2.25], "beta": "x" * 60}, holds=i % 3 != 0)\n'
         'claims.check("n",',
     )
 )

@@ -4,6 +4,7 @@ clone is up to date), the site's pages and links, the claims schema read defensi
 from __future__ import annotations
 
 import json
+import re
 import shutil
 import textwrap
 from collections import Counter
@@ -44,7 +45,7 @@ GOOD = HEADER + textwrap.dedent("""\
     bar_chart(pd.DataFrame({"v": ["a", "b"], "y": [1.0, N]}), out / "bars", title="t", x="v", y="y", ylabel="y")
     claims = Claims("good")
     claims.check("n", source="test", statement="N is the scale's value", expected="3 at default",
-                 measured=N, holds=N == 3, min_scale="smoke")
+                 measured=N, holds=N == 3, figure="bars")
     claims.write(out)
 
     # %% [markdown]
@@ -119,9 +120,7 @@ def test_site_pages_figures_and_a_second_build_that_changes_nothing(project, mon
     assert report.build("default", quiet=True) == 0
     site = project / "report"
     readme = (site / "README.md").read_text()
-    assert (
-        "| n | reproduction | test | N is the scale's value | 3 at default | 3 | **reproduced** |" in readme
-    )
+    assert "| n | check | test | N is the scale's value | 3 at default | 3 | **holds** |" in readme
     assert "| exact | check | doc, Fig. 1 | s | e | 1.5 | **holds** |" in readme
     # GitHub keeps underscores in heading anchors: "## new_schema" is #new_schema
     assert "| [new_schema](#new_schema) | executed |" in readme and "\n## new_schema\n" in readme
@@ -131,11 +130,12 @@ def test_site_pages_figures_and_a_second_build_that_changes_nothing(project, mon
     ).read_bytes()
 
     index = (site / "index.html").read_text()
-    assert "Reproductions" in index and "Checks" in index
-    assert '<span class="chip v-holds">1 holds</span>' in index  # the check, counted apart
-    assert '<span class="chip v-reproduced">1 reproduced</span>' in index
-    assert '<span class="chip v-inconclusive">1 inconclusive</span>' in index
+    totals = dict(re.findall(r'<h2>(\w+)</h2>\s*<p class="total">(\d+)</p>', index))
+    assert totals == {"Reproductions": "2", "Checks": "2"}  # counted apart
+    for chip in ("2 holds", "0 fails", "0 reproduced", "1 not reproduced", "1 inconclusive"):
+        assert f'<span class="chip v-{chip[2:].replace(" ", "-")}">{chip}</span>' in index, chip
     assert 'href="new_schema.html"' in index and 'href="good.html"' in index
+    assert '<a href="#fig-bars"' in (site / "good.html").read_text()  # Claims.check(..., figure="bars")
 
     page = (site / "new_schema.html").read_text()
     assert "before the figure" in page  # the executed notebook's output
@@ -198,9 +198,7 @@ def test_smoke_writes_only_under_build(project):
     assert {p: p.stat().st_mtime_ns for p in (project / "figures").rglob("*")} == before
     assert {p: p.stat().st_mtime_ns for p in (project / "report").rglob("*")} == committed
     smoke_readme = (project / "build" / "smoke" / "report" / "README.md").read_text()
-    assert "| n | reproduction | test | N is the scale's value | 3 at default | 2 | **not reproduced** |" in (
-        smoke_readme
-    )
+    assert "| n | check | test | N is the scale's value | 3 at default | 2 | **fails** |" in smoke_readme
 
 
 def test_failing_notebook_is_named_and_the_rest_still_builds(project):
@@ -252,6 +250,11 @@ def test_claims_are_read_defensively_and_reproductions_and_checks_tallied_apart(
 
     path.write_text(json.dumps([{**new, "verdict": "reproduced"}]))
     with pytest.raises(ValueError, match=r"claim 'b' of kind 'check' has verdict 'reproduced'; allowed: \("):
+        report.read_claim_records(path)
+    path.write_text(json.dumps([{**new, "kind": "opinion"}]))
+    with pytest.raises(
+        ValueError, match=r"claim 'b' has kind 'opinion'; allowed: \('check', 'reproduction'\)"
+    ):
         report.read_claim_records(path)
     path.write_text(json.dumps([{"id": "c", "verdict": "holds"}]))
     with pytest.raises(

@@ -32,6 +32,7 @@ from importlib import metadata
 from pathlib import Path
 from typing import Any
 
+from pglab.claims import CHECK_VERDICTS, KINDS, REPRODUCTION_VERDICTS, VERDICTS
 from pglab.experiment import figure_dir, validate_scale
 from pglab.paths import build_root, project_root
 from pglab.provenance import cpu_model, git_commit, notebook_code_hash, package_versions
@@ -41,8 +42,6 @@ KERNEL_NAME = os.environ.get("PGLAB_KERNEL", "pglab")
 """The Jupyter kernel the report executes notebooks with (registered by ``make setup``)."""
 TEMPLATES = Path(__file__).parent / "templates" / "report"
 MANIFEST = "manifest.json"
-REPRODUCTION_VERDICTS = ("reproduced", "not reproduced", "inconclusive", "not checked")
-CHECK_VERDICTS = ("holds", "fails", "not checked")
 CLAIM_FIELDS = ("id", "source", "statement", "expected", "measured", "verdict")
 OPTIONAL_CLAIM_FIELDS = ("n", "rule", "interval", "figure")
 SCALE_NOTES = {
@@ -224,7 +223,9 @@ def read_claim_records(path: Path) -> list[dict[str, Any]]:
         record = {key: item[key] for key in CLAIM_FIELDS}
         record["kind"] = item.get("kind") or "reproduction"
         record.update({key: item.get(key) for key in OPTIONAL_CLAIM_FIELDS})
-        allowed = CHECK_VERDICTS if record["kind"] == "check" else REPRODUCTION_VERDICTS
+        if record["kind"] not in KINDS:
+            raise ValueError(f"{path}: claim {record['id']!r} has kind {record['kind']!r}; allowed: {KINDS}")
+        allowed = VERDICTS[record["kind"]]
         if record["verdict"] not in allowed:
             raise ValueError(
                 f"{path}: claim {record['id']!r} of kind {record['kind']!r} has verdict "
