@@ -98,7 +98,8 @@ def test_truncated_at_500_not_terminated():
         assert truncated == (t == 500)
 
 
-def test_termination_from_set_state_matches_cartpole_v1_then_warns_with_zero_reward():
+def test_termination_from_set_state_matches_cartpole_v1_then_stepping_raises_until_reset():
+    """The failing step is CartPole-v1's; a further step raises (CartPole-v1 only warns), as the tabular envs do."""
     env, ref = ContinuousCartPoleEnv(force_scale=10.0), gym.make("CartPole-v1").unwrapped
     env.reset(seed=0)
     ref.reset(seed=0)
@@ -106,10 +107,10 @@ def test_termination_from_set_state_matches_cartpole_v1_then_warns_with_zero_rew
     env.state, ref.state = start.copy(), start.copy()
     obs, reward, terminated, truncated, _ = env.step(_push(True))
     assert (reward, terminated, truncated) == ref.step(1)[1:4] == (1.0, True, False)
-    with pytest.warns(UserWarning, match="already returned terminated = True"):
-        _, reward, terminated, _, _ = env.step(_push(True))
-    with pytest.warns(UserWarning, match="already returned terminated = True"):
-        assert (reward, terminated) == ref.step(1)[1:3] == (0.0, True)
+    with pytest.raises(RuntimeError, match="after the episode terminated; call reset"):
+        env.step(_push(True))
+    env.reset(seed=1)
+    assert env.step(_push(True))[1:3] == (1.0, False)
 
 
 def _warnings_of(check, env) -> set[str]:

@@ -20,8 +20,18 @@ def project_root() -> Path:
 
 
 def results_root() -> Path:
-    """The results store's folder: ``PGLAB_RESULTS`` or ``<root>/results``."""
-    return Path(os.environ.get("PGLAB_RESULTS", project_root() / "results")).resolve()
+    """The results store's folder: ``PGLAB_RESULTS`` or ``<root>/results``.
+
+    An empty ``PGLAB_RESULTS`` is refused rather than read as the working directory.
+    """
+    value = os.environ.get("PGLAB_RESULTS")
+    if value is None:
+        return (project_root() / "results").resolve()
+    if not value.strip():
+        raise ValueError(
+            f"PGLAB_RESULTS must be a folder path, got {value!r}; unset it to use {project_root() / 'results'}"
+        )
+    return Path(value).resolve()
 
 
 def build_root() -> Path:

@@ -143,7 +143,8 @@ class ContinuousCartPoleEnv(gym.Env):
 
     Reward: ``1 - action_penalty * a**2`` per step, including the failing step, where ``a`` is the *clipped*
     action (in action units, not newtons) -- the lab's Question 2.2 mitigation; with the default penalty 0 it is
-    the +1 survival reward. Stepping after ``terminated`` warns and gives reward 0, as gymnasium's CartPole does.
+    the +1 survival reward. Stepping after ``terminated`` raises ``RuntimeError`` (call ``reset()``), as the
+    tabular envs do (gymnasium's CartPole only warns).
     The env has no step cap: ``pglab/ContinuousCartPole-v0`` adds ``TimeLimit(500)`` (``truncated``).
 
     Options (keyword-only):
@@ -178,38 +179,28 @@ class ContinuousCartPoleEnv(gym.Env):
         self.action_space = _action_space(self.action_bound)
         self.observation_space = spaces.Box(-OBS_HIGH, OBS_HIGH, dtype=np.float32)
         self.state: np.ndarray | None = None
-        self.steps_beyond_terminated: int | None = None
+        self._terminated = False
 
     def step(self, action):
         if self.state is None:
             raise RuntimeError("ContinuousCartPoleEnv: call reset() before step()")
+        if self._terminated:
+            raise RuntimeError(
+                "ContinuousCartPoleEnv: step() after the episode terminated; call reset() first"
+            )
         a = _finite_actions(type(self).__name__, action, ((1,),))
         if self.action_bound is not None:
             a = np.clip(a, -self.action_bound, self.action_bound)
         self.state = cartpole_dynamics(self.state, self.force_scale * a[0])
-        terminated = bool(cartpole_failed(self.state))
-
-        if not terminated:
-            reward = float(survival_reward(a[0], self.action_penalty))
-        elif self.steps_beyond_terminated is None:  # the pole just fell: the failing step is still rewarded
-            self.steps_beyond_terminated = 0
-            reward = float(survival_reward(a[0], self.action_penalty))
-        else:
-            if self.steps_beyond_terminated == 0:
-                logger.warn(
-                    "You are calling 'step()' even though this environment has already returned terminated = True. "
-                    "You should always call 'reset()' once you receive 'terminated = True' -- any further steps "
-                    "are undefined behavior."
-                )
-            self.steps_beyond_terminated += 1
-            reward = 0.0
-        return self.state.astype(np.float32), reward, terminated, False, {}
+        self._terminated = bool(cartpole_failed(self.state))
+        reward = float(survival_reward(a[0], self.action_penalty))  # the failing step is still rewarded
+        return self.state.astype(np.float32), reward, self._terminated, False, {}
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
         low, high = utils.maybe_parse_reset_bounds(options, RESET_LOW, RESET_HIGH)
         self.state = self.np_random.uniform(low=low, high=high, size=(4,))
-        self.steps_beyond_terminated = None
+        self._terminated = False
         return self.state.astype(np.float32), {}
 
     def render(self):
