@@ -1,10 +1,15 @@
 """Results on disk: one file per (config, seed), written atomically, reused on rerun.
 
-A run is keyed by the SHA-256 of its config (class and fields), its seed and the library's source
+A run is keyed by the SHA-256 of its config (class and fields), its seed, the library's source
 (:func:`pglab.provenance.code_hash`: the config's module and everything it imports from pglab, plus the
-environments), so a code change can never serve a stale result. Each file is
-gzip-compressed JSON holding the metadata and the run's tables, plus a checksum of the payload, so a
-truncated or corrupt file is detected (and recomputed by :meth:`ResultStore.load_or_run`).
+environments) and the versions of the libraries that train it (:data:`KEYED_PACKAGES`), so neither a code
+change nor an upgrade can serve a stale result. Each file is gzip-compressed JSON holding the metadata and
+the run's tables, plus a checksum of the payload, so a truncated or corrupt file is detected (and discarded
+by :meth:`ResultStore.get`, so the run is recomputed).
+
+A finished run is never lost: :meth:`ResultStore.check_writable` fails fast before training, and if writing
+a finished run fails anyway (disk full, a read-only folder, a directory in the file's place), the run is
+saved under :func:`rescue_roots` and the :class:`StoreError` says where.
 """
 
 from __future__ import annotations
@@ -15,9 +20,9 @@ import io
 import json
 import os
 import tempfile
-import time
 import warnings
 import zlib
+from collections.abc import Iterator
 from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
@@ -25,11 +30,21 @@ from typing import Any
 import pandas as pd
 
 from pglab.experiment import config_dict
-from pglab.paths import results_root
+from pglab.paths import build_root, results_root
 from pglab.provenance import code_hash, git_commit, package_versions
 from pglab.results import RunResult
 
 FORMAT_VERSION = 1
+
+#: Libraries whose version is part of a run's key: an upgrade of any of them retrains instead of reusing.
+KEYED_PACKAGES = ("gymnasium", "numpy", "torch", "stable-baselines3")
+
+#: What trained a stored run (recorded in its metadata): ``config.run``, ``config.run_many`` or
+#: ``type(config).run_group``.
+TRAINERS = ("single", "run_many", "run_group")
+
+#: Result files are readable by everyone (a course server's shared results folder), writable by the owner.
+FILE_MODE = 0o644
 
 
 def run_key(config: Any, seed: int) -> str:
@@ -40,6 +55,7 @@ def run_key(config: Any, seed: int) -> str:
         "config": config_dict(config),
         "seed": seed,
         "code": code_hash(type(config).__module__),
+        "versions": {name: package_versions()[name] for name in KEYED_PACKAGES},
         "format": FORMAT_VERSION,
     }
     return hashlib.sha256(json.dumps(identity, sort_keys=True).encode()).hexdigest()
@@ -73,6 +89,38 @@ class CorruptResult(Exception):
     """A stored result that cannot be read back (truncated, bad checksum, wrong format)."""
 
 
+class StoreError(Exception):
+    """The results folder cannot be written, or a finished run could not be stored in it (the message says
+    where the run was saved instead)."""
+
+
+def rescue_roots() -> list[Path]:
+    """Where a finished run goes when the store cannot take it, in order: ``$TMPDIR/pglab-rescued``, then
+    ``<root>/build/rescued``; each holds the store's own layout, so ``ResultStore(folder)`` reads it back."""
+    return [Path(tempfile.gettempdir()) / "pglab-rescued", build_root() / "rescued"]
+
+
+def _write_atomically(target: Path, data: bytes) -> None:
+    """Write ``data`` to ``target`` (mode :data:`FILE_MODE`) through a temporary file in the same folder and
+    a rename, so a reader never sees a partial file."""
+    target.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=".tmp-", suffix=".part", dir=target.parent)
+    try:
+        with os.fdopen(fd, "wb") as raw:
+            os.fchmod(raw.fileno(), FILE_MODE)
+            raw.write(data)
+            raw.flush()
+            os.fsync(raw.fileno())
+        os.replace(tmp, target)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def _reason(err: OSError) -> str:
+    return err.strerror or str(err) or type(err).__name__
+
+
 class ResultStore:
     """A folder of stored runs: ``<root>/<ConfigClass>/<key>.json.gz``."""
 
@@ -82,17 +130,42 @@ class ResultStore:
     def path(self, config: Any, seed: int) -> Path:
         return self.root / type(config).__name__ / f"{run_key(config, seed)}.json.gz"
 
-    def exists(self, config: Any, seed: int) -> bool:
-        return self.path(config, seed).is_file()
+    def check_writable(self) -> None:
+        """Raise :class:`StoreError` naming the folder unless a file can be created (and removed) in it.
 
-    def put(self, config: Any, seed: int, result: RunResult, wall_s: float) -> Path:
-        """Write one run atomically (temporary file in the same folder, then rename)."""
+        Call it before training, so a read-only or misplaced results folder fails in a second, not after
+        hours of training.
+        """
+        try:
+            self.root.mkdir(parents=True, exist_ok=True)
+            fd, probe = tempfile.mkstemp(prefix=".probe-", dir=self.root)
+            try:
+                os.write(fd, b"pglab")
+            finally:
+                os.close(fd)
+                os.unlink(probe)
+        except OSError as err:
+            raise StoreError(
+                f"results folder {self.root} is not writable ({_reason(err)}); "
+                "set PGLAB_RESULTS to a writable folder"
+            ) from None
+
+    def put(
+        self, config: Any, seed: int, result: RunResult, wall_s: float, trainer: str | None = None
+    ) -> Path:
+        """Write one run atomically and return its path; ``trainer`` (one of :data:`TRAINERS`) is recorded.
+
+        If the store cannot take the file, the run is saved under :func:`rescue_roots` and
+        :class:`StoreError` says where (a finished run is never lost to a full disk).
+        """
+        if trainer is not None and trainer not in TRAINERS:
+            raise ValueError(f"trainer must be one of {TRAINERS} or None, got {trainer!r}")
         payload = {
             "episodes": _frame_to_json(result.episodes),
             "tables": {name: _frame_to_json(t) for name, t in result.tables.items()},
             "scalars": {k: float(v) for k, v in result.scalars.items()},
         }
-        payload_text = json.dumps(payload, sort_keys=True)
+        payload_text = json.dumps(payload)  # insertion order: stored and fresh runs list scalars alike
         document = {
             "format": FORMAT_VERSION,
             "meta": {
@@ -102,29 +175,37 @@ class ResultStore:
                 "code": code_hash(type(config).__module__),
                 "commit": git_commit(),
                 "versions": package_versions(),
+                "trainer": trainer,
                 "wall_s": float(wall_s),
                 "finished": datetime.now(UTC).isoformat(timespec="seconds"),
             },
             "payload_sha256": hashlib.sha256(payload_text.encode()).hexdigest(),
             "payload": payload_text,
         }
+        data = gzip.compress(json.dumps(document).encode(), compresslevel=_GZIP_LEVEL, mtime=0)
         target = self.path(config, seed)
-        target.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(prefix=".tmp-", suffix=".part", dir=target.parent)
         try:
-            with (
-                os.fdopen(fd, "wb") as raw,
-                gzip.GzipFile(fileobj=raw, mode="wb", mtime=0, compresslevel=_GZIP_LEVEL) as gz,
-            ):
-                gz.write(json.dumps(document).encode())
-                gz.flush()
-                raw.flush()
-                os.fsync(raw.fileno())
-            os.replace(tmp, target)
-        except BaseException:
-            Path(tmp).unlink(missing_ok=True)
-            raise
+            _write_atomically(target, data)
+        except OSError as err:
+            problem = f"could not store {type(config).__name__} seed {seed} at {target} ({_reason(err)})"
+            raise StoreError(f"{problem}; {self._rescue(target, data)}") from err
         return target
+
+    def _rescue(self, target: Path, data: bytes) -> str:
+        """Save a run the store could not take under the first usable :func:`rescue_roots`; say where."""
+        relative = target.relative_to(self.root)
+        failures = []
+        for root in rescue_roots():
+            try:
+                _write_atomically(root / relative, data)
+            except OSError as err:
+                failures.append(f"{root}: {_reason(err)}")
+                continue
+            return (
+                f"the finished run was saved to {root / relative}; "
+                f"move it to {target} to reuse it, or read it with ResultStore({str(root)!r})"
+            )
+        return f"saving it elsewhere failed too ({'; '.join(failures)}), so this run is lost"
 
     def _read(self, path: Path) -> tuple[dict[str, Any], RunResult]:
         try:
@@ -160,14 +241,15 @@ class ResultStore:
             return None
 
     def meta(self, config: Any, seed: int) -> dict[str, Any]:
-        """The stored run's metadata (config, seed, versions, commit, wall time)."""
+        """The stored run's metadata (config, seed, versions, commit, trainer, wall time)."""
         return self._read(self.path(config, seed))[0]
 
-    def load_or_run(self, config: Any, seed: int) -> RunResult:
-        """Reuse the stored run if present and intact, otherwise train it and store it."""
-        result = self.get(config, seed)
-        if result is None:
-            start = time.perf_counter()
-            result = config.run(seed)
-            self.put(config, seed, result, time.perf_counter() - start)
-        return result
+    def stored(self, config_class: str | None = None) -> Iterator[tuple[Path, dict[str, Any] | None]]:
+        """Every stored run's path and metadata (None if the file is corrupt), optionally of one config class
+        (its name, e.g. ``ReinforceConfig``), in path order."""
+        pattern = f"{config_class}/*.json.gz" if config_class else "*/*.json.gz"
+        for path in sorted(self.root.glob(pattern)):
+            try:
+                yield path, self._read(path)[0]
+            except CorruptResult:
+                yield path, None
