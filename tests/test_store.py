@@ -4,12 +4,15 @@ from __future__ import annotations
 
 import gzip
 import json
+import stat
+import tempfile
 
 import pandas as pd
 import pytest
-from toy_configs import CountingConfig, calls
+from toy_configs import CountingConfig
 
-from pglab.store import ResultStore, run_key
+import pglab.store as store_module
+from pglab.store import ResultStore, StoreError, run_key
 
 
 def test_round_trip_preserves_tables_and_scalars(tmp_path):
@@ -31,27 +34,31 @@ def test_key_depends_on_config_seed_and_code(tmp_path, monkeypatch):
     assert run_key(a, 0) == run_key(CountingConfig(log="x"), 0)
     assert run_key(a, 0) != run_key(a, 1)
     assert run_key(a, 0) != run_key(CountingConfig(log="x", episodes=11), 0)
-    import pglab.store as store_module
-
     before = run_key(a, 0)
     monkeypatch.setattr(store_module, "code_hash", lambda module: "changed-code")
     assert run_key(a, 0) != before
 
 
-def test_load_or_run_reuses_stored_result(tmp_path):
+@pytest.mark.parametrize("package", ["gymnasium", "numpy", "torch", "stable-baselines3"])
+def test_run_stored_under_other_library_versions_is_not_reused(tmp_path, monkeypatch, package):
     store = ResultStore(tmp_path / "store")
     config = CountingConfig(log=str(tmp_path / "log"))
-    first = store.load_or_run(config, 0)
-    second = store.load_or_run(config, 0)
-    assert calls(config.log) == ["0"]
-    pd.testing.assert_frame_equal(first.episodes, second.episodes, check_dtype=False)
+    store.put(config, 0, config.run(0), wall_s=0.0)
+    assert store.get(config, 0) is not None
+    installed = store_module.package_versions()
+    upgraded = {**installed, package: installed[package] + ".post1"}
+    monkeypatch.setattr(store_module, "package_versions", lambda: upgraded)
+    assert store.get(config, 0) is None
+    unrelated = {**installed, "matplotlib": "0.0"}  # plotting never changes a number a run produces
+    monkeypatch.setattr(store_module, "package_versions", lambda: unrelated)
+    assert store.get(config, 0) is not None
 
 
 @pytest.mark.parametrize("damage", ["truncate", "garbage", "tampered_payload"])
-def test_corrupt_result_is_detected_and_recomputed(tmp_path, damage):
+def test_corrupt_result_is_detected_and_discarded(tmp_path, damage):
     store = ResultStore(tmp_path / "store")
     config = CountingConfig(log=str(tmp_path / "log"))
-    store.load_or_run(config, 0)
+    store.put(config, 0, config.run(0), wall_s=0.0)
     path = store.path(config, 0)
     raw = path.read_bytes()
     if damage == "truncate":
@@ -62,11 +69,48 @@ def test_corrupt_result_is_detected_and_recomputed(tmp_path, damage):
         document = json.loads(gzip.decompress(raw))
         document["payload"] = document["payload"].replace('"final": ', '"final": 1')
         path.write_bytes(gzip.compress(json.dumps(document).encode()))
+    assert [meta for _, meta in store.stored()] == [None]
     with pytest.warns(UserWarning, match="corrupt"):
         assert store.get(config, 0) is None
-    store.load_or_run(config, 0)
-    assert calls(config.log) == ["0", "0"]
-    assert store.get(config, 0) is not None
+    assert not path.exists()  # removed, so the next sweep recomputes it
+
+
+def test_files_are_world_readable_and_record_trainer_and_scalar_order(tmp_path):
+    store = ResultStore(tmp_path / "store")
+    config = CountingConfig(log=str(tmp_path / "log"))
+    result = config.run(0)
+    result.scalars = {"zeta": 1.0, "alpha": 2.0, "mid": 3.0}
+    path = store.put(config, 0, result, wall_s=0.5, trainer="run_group")
+    assert stat.S_IMODE(path.stat().st_mode) == 0o644
+    assert list(store.get(config, 0).scalars) == ["zeta", "alpha", "mid"]  # as a fresh run lists them
+    assert store.meta(config, 0)["trainer"] == "run_group"
+    assert [(p, m["seed"]) for p, m in store.stored("CountingConfig")] == [(path, 0)]
+    assert list(store.stored("OtherConfig")) == []
+    with pytest.raises(ValueError, match="trainer must be one of .*'single'.*got 'batched'"):
+        store.put(config, 0, result, wall_s=0.5, trainer="batched")
+
+
+def test_check_writable_leaves_nothing_and_names_a_folder_it_cannot_use(tmp_path):
+    store = ResultStore(tmp_path / "new" / "store")
+    store.check_writable()
+    assert list(store.root.iterdir()) == []  # the probe file is gone
+    (tmp_path / "file").write_text("in the folder's place")
+    with pytest.raises(StoreError, match=f"results folder {tmp_path / 'file'} is not writable"):
+        ResultStore(tmp_path / "file").check_writable()
+
+
+def test_run_the_store_cannot_take_is_rescued_and_reads_back(tmp_path, monkeypatch):
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path / "tmp"))
+    store = ResultStore(tmp_path / "store")
+    config = CountingConfig(log=str(tmp_path / "log"))
+    result = config.run(4)
+    store.path(config, 4).mkdir(parents=True)  # a directory in the file's place
+    rescued = ResultStore(tmp_path / "tmp" / "pglab-rescued")
+    with pytest.raises(StoreError, match=f"saved to {rescued.path(config, 4)}"):
+        store.put(config, 4, result, wall_s=1.0, trainer="single")
+    back = rescued.get(config, 4)
+    pd.testing.assert_frame_equal(back.episodes, result.episodes, check_dtype=False)
+    assert rescued.meta(config, 4)["trainer"] == "single"
 
 
 def test_bad_seed_and_non_config_are_rejected(tmp_path):
@@ -111,3 +155,20 @@ def test_round_trip_is_exact_to_the_last_bit(tmp_path):
     pd.testing.assert_frame_equal(back.episodes, frame, check_exact=True)
     pd.testing.assert_frame_equal(back.tables["trace"], frame[["episode", "return"]], check_exact=True)
     assert back.scalars["s"] == 1 / 3
+
+
+def test_rescue_falls_back_to_the_build_folder_and_says_when_nothing_worked(tmp_path, monkeypatch):
+    (tmp_path / "not-a-dir").write_text("TMPDIR points at a file")
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path / "not-a-dir"))
+    monkeypatch.setenv("PGLAB_ROOT", str(tmp_path / "root"))
+    store = ResultStore(tmp_path / "store")
+    config = CountingConfig(log=str(tmp_path / "log"))
+    store.path(config, 0).mkdir(parents=True)
+    in_build = ResultStore(tmp_path / "root" / "build" / "rescued")
+    with pytest.raises(StoreError, match=f"saved to {in_build.path(config, 0)}"):
+        store.put(config, 0, config.run(0), wall_s=0.0)
+    assert in_build.get(config, 0) is not None
+    (tmp_path / "root" / "build").rename(tmp_path / "old-build")
+    (tmp_path / "root" / "build").write_text("the build folder is a file too")
+    with pytest.raises(StoreError, match="saving it elsewhere failed too .* so this run is lost"):
+        store.put(config, 0, config.run(0), wall_s=0.0)
