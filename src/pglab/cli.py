@@ -95,24 +95,32 @@ def _is_config_class(obj: Any) -> bool:
     return isinstance(obj, type) and dataclasses.is_dataclass(obj) and callable(getattr(obj, "run", None))
 
 
-def _module_configs(module: types.ModuleType) -> list[str]:
-    """The public config classes defined in ``module``."""
-    return sorted(
-        name
-        for name, obj in vars(module).items()
-        if _is_config_class(obj) and obj.__module__ == module.__name__ and not name.startswith("_")
-    )
+def _module_configs(module: types.ModuleType) -> dict[str, type]:
+    """The public config classes ``module`` offers: defined in it or, for a package, in its submodules."""
+    prefix = f"{module.__name__}."
+    return {
+        name: obj
+        for name, obj in sorted(vars(module).items())
+        if _is_config_class(obj)
+        and not name.startswith("_")
+        and (obj.__module__ == module.__name__ or obj.__module__.startswith(prefix))
+    }
 
 
 def config_classes() -> list[str]:
-    """Every pglab config class as ``module:Class`` (what ``pglab run`` takes)."""
+    """Every pglab config class as ``module:Class`` (what ``pglab run`` takes), by its shortest import path
+    (``pglab.algos.reinforce:ReinforceConfig`` rather than the submodule that defines it)."""
     import pglab.algos
 
-    names = []
-    for info in pkgutil.iter_modules(pglab.algos.__path__):
-        module = importlib.import_module(f"pglab.algos.{info.name}")
-        names += [f"{module.__name__}:{name}" for name in _module_configs(module)]
-    return names
+    modules = sorted(
+        (info.name for info in pkgutil.walk_packages(pglab.algos.__path__, "pglab.algos.")),
+        key=lambda name: (name.count("."), name),
+    )
+    names: dict[type, str] = {}
+    for module_name in modules:
+        for name, cls in _module_configs(importlib.import_module(module_name)).items():
+            names.setdefault(cls, f"{module_name}:{name}")
+    return sorted(names.values())
 
 
 def _config_class(target: str) -> type:
@@ -133,7 +141,7 @@ def _config_class(target: str) -> type:
     cls = getattr(module, class_name, None)
     if not _is_config_class(cls):
         raise UserError(
-            f"{module_name} has no config class {class_name!r}; it has {_module_configs(module) or 'none'}"
+            f"{module_name} has no config class {class_name!r}; it has {sorted(_module_configs(module)) or 'none'}"
         )
     return cls
 
