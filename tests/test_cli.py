@@ -13,6 +13,7 @@ import gzip
 import json
 import os
 import shutil
+import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -211,6 +212,24 @@ def test_directory_in_place_of_the_result_file_rescues_the_finished_run(env, tmp
     proc = pglab_cli("run", TOY, "--set", f"log={config.log}", "--seed", "3", env=env)
     line = assert_user_error(proc, f"could not store CountingConfig seed 3 at {blocked}", trained=True)
     _rescued_run(line, config, 3, env)
+
+
+def test_ctrl_c_during_a_run_is_one_line_and_stores_nothing(env, tmp_path):
+    config = CountingConfig(log=str(tmp_path / "log"), sleep_s=60.0)
+    args = ["run", TOY, "--set", f"log={config.log}", "--set", "sleep_s=60.0"]
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "pglab", *args], env=env, stderr=subprocess.PIPE, text=True
+    )
+    seen = ""
+    while "elapsed" not in seen:  # the elapsed-time line: training (a 60 s sleep) is under way
+        char = proc.stderr.read(1)
+        assert char, f"pglab ended before training: {seen}"
+        seen += char
+    proc.send_signal(signal.SIGINT)
+    stderr = seen + proc.communicate(timeout=30)[1]
+    assert proc.returncode == 130 and "Traceback" not in stderr, stderr
+    assert stderr.strip().split("\n")[-1].startswith("pglab: interrupted")
+    assert not ResultStore(env["PGLAB_RESULTS"]).path(config, 0).exists()
 
 
 # ---------------------------------------------------------------------------------- commands that work

@@ -456,7 +456,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"pglab: error: {' '.join(str(err).split())}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
-        print("pglab: interrupted; runs that finished are stored, the rest train next time", file=sys.stderr)
+        print(
+            "pglab: interrupted; finished runs are kept, a rerun trains only what is missing", file=sys.stderr
+        )
         return 130
 
 
