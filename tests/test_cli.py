@@ -226,7 +226,8 @@ def test_ctrl_c_during_a_run_is_one_line_and_stores_nothing(env, tmp_path):
         assert char, f"pglab ended before training: {seen}"
         seen += char
     proc.send_signal(signal.SIGINT)
-    stderr = seen + proc.communicate(timeout=30)[1]
+    proc.wait(timeout=30)
+    stderr = seen + proc.stderr.read()  # the same buffered stream (communicate would skip its buffer)
     assert proc.returncode == 130 and "Traceback" not in stderr, stderr
     assert stderr.strip().split("\n")[-1].startswith("pglab: interrupted")
     assert not ResultStore(env["PGLAB_RESULTS"]).path(config, 0).exists()
