@@ -221,7 +221,7 @@ def test_ctrl_c_during_a_run_is_one_line_and_stores_nothing(env, tmp_path):
         [sys.executable, "-m", "pglab", *args], env=env, stderr=subprocess.PIPE, text=True
     )
     seen = ""
-    while "elapsed" not in seen:  # the elapsed-time line: training (a 60 s sleep) is under way
+    while seen.count("elapsed") < 2:  # the elapsed time ticked: training (a 60 s sleep) is under way
         char = proc.stderr.read(1)
         assert char, f"pglab ended before training: {seen}"
         seen += char
