@@ -238,12 +238,13 @@ def _elapsed(desc: str) -> Iterator[None]:
             bar.refresh()
 
     ticker = threading.Thread(target=tick, daemon=True)
-    ticker.start()
     try:
+        ticker.start()
         yield
     finally:
         done.set()
-        ticker.join()
+        if ticker.is_alive():
+            ticker.join()
         bar.close()
 
 
