@@ -16,7 +16,7 @@ from toy_configs import BatchedCountingConfig, CountingConfig, FailingConfig, ca
 
 from pglab.algos.reinforce import seed_002_variants
 from pglab.provenance import code_hash
-from pglab.store import ResultStore, run_key
+from pglab.store import ResultStore, StoreError, run_key
 from pglab.sweep import _plan, run_sweep
 
 
@@ -187,7 +187,7 @@ def test_bad_sweep_arguments_are_clear_errors(tmp_path):
 def test_an_unwritable_store_fails_before_training(tmp_path):
     (tmp_path / "not_a_folder").write_text("a file where the results folder should be")
     config = CountingConfig(log=str(tmp_path / "log"))
-    with pytest.raises(OSError, match="not_a_folder"):
+    with pytest.raises(StoreError, match="not_a_folder"):
         run_sweep(
             {"a": config}, [0, 1], store=ResultStore(tmp_path / "not_a_folder"), workers=1, progress=False
         )

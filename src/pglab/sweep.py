@@ -46,7 +46,7 @@ import pandas as pd
 from tqdm.auto import tqdm
 
 from pglab.results import RunResult
-from pglab.store import ResultStore, run_key
+from pglab.store import ResultStore, StoreError, run_key
 from pglab.validation import check_int
 
 _PR_SET_PDEATHSIG = 1  # linux/prctl.h
@@ -475,7 +475,11 @@ def run_sweep(
                     log.write(f"error [{done}/{len(tasks)}] {_describe(task)}:\n    {trace}")
                     continue
                 for (label, config, seed), run in zip(task, outcome.results, strict=True):
-                    store.put(config, seed, run, outcome.wall_s, trainer=outcome.trainer)
+                    try:
+                        store.put(config, seed, run, outcome.wall_s, trainer=outcome.trainer)
+                    except StoreError as err:  # the run was rescued elsewhere; the message says where
+                        errors.append(err)
+                        log.write(f"error storing {label} seed {seed}: {err}")
                     result.runs[(label, seed)] = run
                     result.trainers[(label, seed)] = outcome.trainer
                 result.trained += len(task)
