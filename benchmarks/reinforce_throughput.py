@@ -63,7 +63,7 @@ def starter_loop(seconds: float) -> tuple[int, float, float]:
     torch.manual_seed(0)
     env = gym.make("pglab/ContinuousCartPole-v0")
     policy = StarterPolicy()
-    optimizer = torch.optim.Adam(policy.parameters(), lr=CONFIG.lr)
+    optimizer = torch.optim.Adam(policy.parameters(), lr=CONFIG.learning_rate)
     steps, wall, cpu = 0, time.perf_counter(), time.process_time()
     obs, _ = env.reset(seed=0)
     while time.perf_counter() - wall < seconds:

@@ -105,7 +105,7 @@ rng = np.random.default_rng(0)
 naf_checks = []
 for k in range(NAF_NETWORKS):
     torch.manual_seed(k)
-    net = NAFNetwork(obs_dim=3, act_dim=1, net_arch=(64, 64))
+    net = NAFNetwork(obs_dim=3, act_dim=1, hidden_sizes=(64, 64))
     naf_checks.append(greedy_action_check(net, 50, rng, grid_points=4_001).assign(network=k))
 naf_checks = pd.concat(naf_checks, ignore_index=True)
 print(naf_checks[["min_eig_P", "argmax_error", "abs_Q_mu_minus_V"]].describe().loc[["min", "max"]])
@@ -258,7 +258,7 @@ recent(3)
 off_common = dict(
     total_timesteps=OFF_STEPS,
     learning_starts=OFF_WARMUP,
-    net_arch=OFF_NET,
+    hidden_sizes=OFF_NET,
     batch_size=OFF_BATCH,
     eval_every=OFF_EVAL_EVERY,
     eval_episodes=EVAL_EPISODES,

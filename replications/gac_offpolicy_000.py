@@ -74,7 +74,6 @@ from IPython.display import display
 
 from pglab.algos.offpolicy import GACConfig, OffPACConfig, QLearningConfig
 from pglab.algos.offpolicy_control import figure5_configs, figure6_configs
-from pglab.claims import Claims
 from pglab.analysis.gac_offpolicy_000 import (
     ABSORBED,
     Panel,
@@ -93,6 +92,7 @@ from pglab.analysis.gac_offpolicy_000 import (
     theta_two_theta_frame,
     theta_two_theta_summary,
 )
+from pglab.claims import Claims
 from pglab.plots import learning_curve
 from pglab.sweep import run_sweep
 
@@ -126,7 +126,7 @@ gradient_error = float(gradient_check["max_abs_error"].max())
 
 # %%
 corridor_budget = dict(
-    alpha=CORRIDOR_ALPHA, beta=CORRIDOR_BETA, total_steps=CORRIDOR_STEPS, trace_every=CORRIDOR_TRACE_EVERY
+    alpha=CORRIDOR_ALPHA, beta=CORRIDOR_BETA, total_timesteps=CORRIDOR_STEPS, trace_every=CORRIDOR_TRACE_EVERY
 )
 corridor_configs = {
     f"GAC(λ={lam:g})": GACConfig(lam=lam, critic="td", **corridor_budget) for lam in CORRIDOR_LAMBDAS
@@ -184,7 +184,10 @@ display(corridor_table.round(4))
 
 # %%
 q_sweep = run_sweep(
-    {"Q-learning (ε=0.1)": QLearningConfig(total_steps=Q_STEPS)}, SEEDS, workers=WORKERS, desc="Q-learning"
+    {"Q-learning (ε=0.1)": QLearningConfig(total_timesteps=Q_STEPS)},
+    SEEDS,
+    workers=WORKERS,
+    desc="Q-learning",
 )
 q_final = q_sweep.scalars["final_pi_right_S0"]
 eps_greedy_values = {p: corridor_start_value(p) for p in (0.05, 0.95)}
@@ -236,7 +239,7 @@ print("log-log slope of the bias for ε <= 0.05:", {g: round(s, 3) for g, s in s
 
 # %%
 theta_budget = dict(
-    env_id="pglab/ThetaTwoTheta-v0", gamma=0.9, total_steps=THETA_STEPS, trace_every=THETA_TRACE_EVERY
+    env_id="pglab/ThetaTwoTheta-v0", gamma=0.9, total_timesteps=THETA_STEPS, trace_every=THETA_TRACE_EVERY
 )
 theta_configs = {
     "Off-PAC(λ=0, GTD critic)": OffPACConfig(
@@ -280,7 +283,7 @@ imani_budget = dict(
     env_id="pglab/ImaniCounterexample-v0",
     alpha=IMANI_ALPHA,
     beta=IMANI_BETA,
-    total_steps=IMANI_STEPS,
+    total_timesteps=IMANI_STEPS,
     trace_every=IMANI_TRACE_EVERY,
 )
 imani_configs = {
@@ -319,7 +322,7 @@ display(imani_table.round(4))
 # (the paper budget is 1000 episodes, every 100).
 
 # %%
-mc_configs = figure5_configs(behaviour_episodes=MC_EPISODES, eval_every=MC_EVAL_EVERY)
+mc_configs = figure5_configs(episodes=MC_EPISODES, eval_every=MC_EVAL_EVERY)
 mc_sweep = run_sweep(mc_configs, list(range(CONTROL_RUNS)), workers=WORKERS, desc="Mountain Car")
 learning_curve(
     mc_sweep.table("eval"),
@@ -354,7 +357,7 @@ display(mc_table.round(3))
 # policy that swings the pendulum up and holds it scores roughly −150 to −250.
 
 # %%
-pendulum_configs = figure6_configs(behaviour_episodes=PENDULUM_EPISODES, eval_every=PENDULUM_EVAL_EVERY)
+pendulum_configs = figure6_configs(episodes=PENDULUM_EPISODES, eval_every=PENDULUM_EVAL_EVERY)
 pendulum_sweep = run_sweep(pendulum_configs, list(range(CONTROL_RUNS)), workers=WORKERS, desc="Pendulum")
 learning_curve(
     pendulum_sweep.table("eval"),

@@ -120,7 +120,7 @@ def test_truncation_is_terminal_only_without_bootstrapping(monkeypatch, bootstra
 
 
 def test_same_seed_same_numbers():
-    config = ActorCriticConfig(episodes=4, test_episodes=2, hidden=(16,), value_hidden=(16,))
+    config = ActorCriticConfig(episodes=4, test_episodes=2, hidden_sizes=(16,), value_hidden_sizes=(16,))
     first, second = config.run(2), config.run(2)
     assert first.episodes.drop(columns="wall_s").equals(second.episodes.drop(columns="wall_s"))
     assert first.tables["test"].equals(second.tables["test"])
@@ -142,7 +142,12 @@ def test_actor_critic_learns_cartpole_v1():
             length, done = length + 1, terminated or truncated
         lengths.append(length)
     config = ActorCriticConfig(
-        episodes=150, hidden=(32,), value_hidden=(32,), policy_lr=3e-3, value_lr=1e-2, discount_updates=False
+        episodes=150,
+        hidden_sizes=(32,),
+        value_hidden_sizes=(32,),
+        learning_rate=3e-3,
+        value_learning_rate=1e-2,
+        discount_updates=False,
     )
     result = config.run(0)
     assert result.episodes["return"].iloc[-30:].mean() > 2.0 * np.mean(lengths)
@@ -152,13 +157,17 @@ def test_actor_critic_learns_cartpole_v1():
     ("changes", "error", "match"),
     [
         ({"gamma": -0.1}, ValueError, r"ActorCriticConfig\.gamma must be in \[0, 1\], got -0\.1"),
-        ({"policy_lr": 0}, ValueError, r"ActorCriticConfig\.policy_lr must be in \(0, inf\), got 0"),
-        ({"value_lr": "fast"}, TypeError, r"ActorCriticConfig\.value_lr must be a real number"),
+        ({"learning_rate": 0}, ValueError, r"ActorCriticConfig\.learning_rate must be in \(0, inf\), got 0"),
+        (
+            {"value_learning_rate": "fast"},
+            TypeError,
+            r"ActorCriticConfig\.value_learning_rate must be a real number",
+        ),
         ({"episodes": 0}, ValueError, r"ActorCriticConfig\.episodes must be an int >= 1, got 0"),
         (
-            {"hidden": ()},
+            {"hidden_sizes": ()},
             ValueError,
-            r"ActorCriticConfig\.hidden must be a non-empty tuple of ints >= 1, got \(\)",
+            r"ActorCriticConfig\.hidden_sizes must be a non-empty tuple of ints >= 1, got \(\)",
         ),
         ({"discount_updates": "yes"}, TypeError, r"ActorCriticConfig\.discount_updates must be a bool"),
         ({"env_id": "Nope-v0"}, ValueError, r"ActorCriticConfig\.env_id must be a registered"),

@@ -157,10 +157,15 @@ def test_rollouts_reject_a_discrete_env_and_bad_episode_counts():
 INITIAL_CONFIGS = {
     "lab default (Gaussian, continuous cart-pole)": ReinforceConfig(episodes=1, test_episodes=0),
     "Pendulum, learned sigma, two layers": ReinforceConfig(
-        env_id="Pendulum-v1", episodes=1, test_episodes=0, hidden=(8, 8), sigma=1.5, learn_sigma=True
+        env_id="Pendulum-v1", episodes=1, test_episodes=0, hidden_sizes=(8, 8), sigma=1.5, learn_sigma=True
     ),
     "CartPole-v1 categorical, learned baseline": ReinforceConfig(
-        env_id="CartPole-v1", episodes=1, test_episodes=0, hidden=(16,), init="uniform", baseline="learned"
+        env_id="CartPole-v1",
+        episodes=1,
+        test_episodes=0,
+        hidden_sizes=(16,),
+        init="uniform",
+        baseline="learned",
     ),
 }
 
@@ -247,9 +252,9 @@ def hand_discounted_returns(rewards, gamma):
 SCORE_CONFIGS = {
     "lab default (Gaussian, continuous cart-pole)": ReinforceConfig(),
     "Pendulum, learned sigma, two layers": ReinforceConfig(
-        env_id="Pendulum-v1", hidden=(8, 8), sigma=1.5, learn_sigma=True, gamma=0.9
+        env_id="Pendulum-v1", hidden_sizes=(8, 8), sigma=1.5, learn_sigma=True, gamma=0.9
     ),
-    "CartPole-v1 categorical": ReinforceConfig(env_id="CartPole-v1", hidden=(16,), init="uniform"),
+    "CartPole-v1 categorical": ReinforceConfig(env_id="CartPole-v1", hidden_sizes=(16,), init="uniform"),
 }
 
 

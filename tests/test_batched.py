@@ -158,7 +158,7 @@ def test_truncated_episodes_match_the_single_run(monkeypatch):
     monkeypatch.setattr(pglab.policies, "mlp_init_arrays", balancing_init)
     monkeypatch.setattr(batched, "mlp_init_arrays", balancing_init)
     config = ReinforceConfig(
-        episodes=4, hidden=(2,), sigma=0.05, lr=1e-4, baseline="constant", test_episodes=2
+        episodes=4, hidden_sizes=(2,), sigma=0.05, learning_rate=1e-4, baseline="constant", test_episodes=2
     )
     engine, batched_result, single, policy, _ = _engine_and_single(config, [1, 2], 0)
     assert (single.episodes["length"] == 500).sum() >= 2 and single.scalars["test_mean_return"] == 500.0
@@ -182,7 +182,7 @@ def test_initial_states_are_the_gymnasium_resets():
 def test_run_many_and_run_batched_equal_single_runs_in_order():
     config = replace(BASE, episodes=15, test_episodes=2)
     discrete = ReinforceConfig(env_id="CartPole-v1", episodes=5, test_episodes=1)
-    deep = replace(config, hidden=(8, 8))
+    deep = replace(config, hidden_sizes=(8, 8))
     assert supports(config) and not supports(discrete) and not supports(deep)
     constant = replace(config, baseline="constant", baseline_value=50.0, episodes=25)
     many = config.run_many([2, 3])
@@ -199,7 +199,7 @@ def test_run_many_and_run_batched_equal_single_runs_in_order():
 
 
 def test_non_finite_parameters_stop_both_paths_with_a_clear_error():
-    config = replace(BASE, lr=1e308)
+    config = replace(BASE, learning_rate=1e308)
     with pytest.raises(FloatingPointError, match="REINFORCE seed 3: non-finite"):
         BatchedReinforce([(config, 3)]).train()
     with pytest.raises(FloatingPointError, match="REINFORCE seed 3: non-finite"):
@@ -210,7 +210,7 @@ def test_bad_batches_raise_clear_errors():
     with pytest.raises(ValueError, match=r"may differ only in .*not \['gamma'\]"):
         BatchedReinforce([(BASE, 1), (replace(BASE, gamma=0.9), 2)])
     with pytest.raises(ValueError, match="cannot run"):
-        BatchedReinforce([(replace(BASE, hidden=(8, 8)), 1)])
+        BatchedReinforce([(replace(BASE, hidden_sizes=(8, 8)), 1)])
     with pytest.raises(ValueError, match="at least one"):
         BatchedReinforce([])
     with pytest.raises(ValueError, match="max_wait must be an int >= 0, got -1"):

@@ -30,7 +30,7 @@ TINY = dict(
     total_timesteps=400,
     learning_starts=200,
     batch_size=16,
-    net_arch=(16, 16),
+    hidden_sizes=(16, 16),
     eval_every=200,
     eval_episodes=1,
 )
@@ -209,7 +209,7 @@ def test_ddpg_update_matches_stable_baselines3():
     from stable_baselines3.common.logger import configure
     from stable_baselines3.common.type_aliases import ReplayBufferSamples
 
-    cfg = DDPGConfig(batch_size=32, net_arch=(32, 32), gamma=0.98, tau=0.05, learning_rate=3e-3)
+    cfg = DDPGConfig(batch_size=32, hidden_sizes=(32, 32), gamma=0.98, tau=0.05, learning_rate=3e-3)
     model = DDPG(
         "MlpPolicy",
         "Pendulum-v1",
@@ -217,7 +217,7 @@ def test_ddpg_update_matches_stable_baselines3():
         batch_size=cfg.batch_size,
         tau=cfg.tau,
         gamma=cfg.gamma,
-        policy_kwargs={"net_arch": list(cfg.net_arch)},
+        policy_kwargs={"net_arch": list(cfg.hidden_sizes)},
         seed=0,
         device="cpu",
     )
@@ -318,14 +318,14 @@ def test_run_is_deterministic_and_follows_the_protocol(config_class):
         ({"gamma": 1.5}, ValueError, r"DDPGConfig.gamma must be in \[0.0, 1.0\], got 1.5"),
         ({"tau": 0.0}, ValueError, r"DDPGConfig.tau must be in \(0.0, 1.0\], got 0.0"),
         (
-            {"net_arch": ()},
+            {"hidden_sizes": ()},
             ValueError,
-            r"DDPGConfig.net_arch must be a non-empty tuple of ints >= 1, got \(\)",
+            r"DDPGConfig.hidden_sizes must be a non-empty tuple of ints >= 1, got \(\)",
         ),
         (
-            {"net_arch": [64, 64]},
+            {"hidden_sizes": [64, 64]},
             TypeError,
-            r"DDPGConfig.net_arch must be a non-empty tuple of ints >= 1, got \[64, 64\]",
+            r"DDPGConfig.hidden_sizes must be a non-empty tuple of ints >= 1, got \[64, 64\]",
         ),
         ({"batch_size": 0}, ValueError, r"DDPGConfig.batch_size must be an int >= 1, got 0"),
         ({"total_timesteps": 10.0}, TypeError, r"DDPGConfig.total_timesteps must be an int"),

@@ -17,7 +17,7 @@ TINY = dict(
     total_timesteps=400,
     learning_starts=200,
     batch_size=16,
-    net_arch=(16, 16),
+    hidden_sizes=(16, 16),
     eval_every=200,
     eval_episodes=1,
 )
@@ -95,7 +95,7 @@ def test_greedy_action_check_reports_the_identities():
 def test_update_regresses_q_on_the_target_networks_value():
     """One Adam step on (r + gamma (1 - terminated) V_target(s') - Q(s, a))^2, computed here by hand."""
     torch.manual_seed(0)
-    cfg = NAFConfig(net_arch=(8,), gamma=0.9, tau=0.5, learning_rate=1e-2)
+    cfg = NAFConfig(hidden_sizes=(8,), gamma=0.9, tau=0.5, learning_rate=1e-2)
     agent = NAFAgent(cfg, 3, 1)
     with torch.no_grad():  # make the target network differ from the online one
         for p in agent.q_target.parameters():

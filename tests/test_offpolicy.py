@@ -213,7 +213,7 @@ def test_vectorised_learner_equals_the_reference_equations(env_id, gamma, algo, 
 
 @pytest.mark.parametrize("critic", ["td", "gtd"])
 def test_gac_lambda_zero_equals_offpac_lambda_zero_update_for_update(critic):
-    common = dict(critic=critic, alpha=0.01, beta=0.01, total_steps=2000, trace_every=50)
+    common = dict(critic=critic, alpha=0.01, beta=0.01, total_timesteps=2000, trace_every=50)
     gac = GACConfig(lam=0.0, **common).run(3)
     offpac = OffPACConfig(lam=0.0, **common).run(3)
     pd.testing.assert_frame_equal(gac.tables["trace"], offpac.tables["trace"], check_exact=True)
@@ -322,16 +322,16 @@ def test_gaussian_learner_sample_mean_update_on_a_bandit():
 @pytest.mark.parametrize(
     "config",
     [
-        GACConfig(lam=0.9, alpha=0.01, beta=0.003, total_steps=3000, trace_every=500),
+        GACConfig(lam=0.9, alpha=0.01, beta=0.003, total_timesteps=3000, trace_every=500),
         OffPACConfig(
             env_id="pglab/ThetaTwoTheta-v0",
             gamma=0.9,
             alpha=0.01,
             beta=0.01,
-            total_steps=2000,
+            total_timesteps=2000,
             trace_every=500,
         ),
-        QLearningConfig(alpha=0.1, total_steps=2000, trace_every=500),
+        QLearningConfig(alpha=0.1, total_timesteps=2000, trace_every=500),
     ],
     ids=["gac", "offpac-gtd", "qlearning"],
 )
@@ -351,7 +351,7 @@ def test_run_many_equals_separate_runs_and_is_deterministic(config):
 
 
 def test_run_result_tables_and_episodes():
-    result = OffPACConfig(critic="td", total_steps=1000, trace_every=250, alpha=0.01, beta=0.01).run(0)
+    result = OffPACConfig(critic="td", total_timesteps=1000, trace_every=250, alpha=0.01, beta=0.01).run(0)
     trace = result.tables["trace"]
     assert list(trace.columns) == ["env_steps", "state", "pi_left", "pi_right", "v_hat"]
     assert trace["env_steps"].unique().tolist() == [0, 250, 500, 750, 1000]
@@ -366,7 +366,7 @@ def test_run_result_tables_and_episodes():
 
 
 def test_diverging_run_is_flagged_and_keeps_its_log():
-    config = GACConfig(lam=0.9, alpha=50.0, beta=50.0, total_steps=2000, trace_every=100)
+    config = GACConfig(lam=0.9, alpha=50.0, beta=50.0, total_timesteps=2000, trace_every=100)
     with pytest.warns(UserWarning, match="diverged"):
         result = config.run(0)
     assert result.scalars["diverged"] == 1.0 and result.scalars["diverged_at_step"] <= 2000
@@ -404,11 +404,11 @@ def test_configs_are_json_serialisable_experiments():
         (OffPACConfig, {"alpha": "0.1"}, TypeError, r"OffPACConfig.alpha must be a real number"),
         (
             OffPACConfig,
-            {"total_steps": 0},
+            {"total_timesteps": 0},
             ValueError,
-            r"OffPACConfig.total_steps must be an int >= 1, got 0",
+            r"OffPACConfig.total_timesteps must be an int >= 1, got 0",
         ),
-        (OffPACConfig, {"total_steps": 1e6}, TypeError, r"OffPACConfig.total_steps must be an int"),
+        (OffPACConfig, {"total_timesteps": 1e6}, TypeError, r"OffPACConfig.total_timesteps must be an int"),
         (OffPACConfig, {"env_id": "pglab/Nope-v0"}, ValueError, r"OffPACConfig.env_id must be a registered"),
         (OffPACConfig, {"env_id": "CartPole-v1"}, ValueError, r"must name a tabular pglab env"),
         (OffPACConfig, {"behaviour": ((0.5, 0.5),)}, ValueError, r"OffPACConfig.behaviour must have shape"),
@@ -424,7 +424,7 @@ def test_config_validation(cls, kwargs, error, match):
 
 
 def test_bad_seeds():
-    config = GACConfig(total_steps=10, trace_every=5)
+    config = GACConfig(total_timesteps=10, trace_every=5)
     with pytest.raises(ValueError, match="non-empty"):
         config.run_many([])
     with pytest.raises(ValueError, match="non-negative ints, got -1"):
@@ -436,7 +436,7 @@ def test_bad_seeds():
 
 def test_q_learning_with_the_shared_feature_ends_deterministic():
     """Seed 000: Q-learning cannot learn the stochastic optimum; it can only express Pr(right) in {eps/2, 1-eps/2}."""
-    results = QLearningConfig(total_steps=10_000, trace_every=1000).run_many([0, 1, 2, 3])
+    results = QLearningConfig(total_timesteps=10_000, trace_every=1000).run_many([0, 1, 2, 3])
     mdp = short_corridor_mdp()
     v_star = M.start_value(mdp, corridor_policy(2 - math.sqrt(2)))
     for result in results:
@@ -450,7 +450,7 @@ def test_q_learning_with_one_hot_features_finds_q_star():
     Q = np.zeros((3, 2))
     for _ in range(200):  # value iteration (independent of the learner)
         Q = mdp.R + np.einsum("ast,t->sa", mdp.P, Q.max(axis=1))
-    result = QLearningConfig(features="one_hot", alpha=0.1, total_steps=15_000, trace_every=15_000).run(0)
+    result = QLearningConfig(features="one_hot", alpha=0.1, total_timesteps=15_000, trace_every=15_000).run(0)
     final = result.tables["trace"].query("env_steps == 15000").set_index("state").loc[["S0", "S1", "S2"]]
     np.testing.assert_allclose(final[["q_left", "q_right"]].to_numpy(), Q, atol=0.05)
     np.testing.assert_allclose(Q, [[-4, -3], [-2, -4], [-3, -1]])
@@ -465,7 +465,7 @@ def test_online_gac_converges_near_the_analytic_fixed_point():
 
     lambda = 0.8 with the §3.7 setting that also works for lambda <= 0.8 (alpha 1e-3, beta 3e-4, 6e5 steps).
     """
-    config = GACConfig(lam=0.8, alpha=1e-3, beta=3e-4, total_steps=600_000, trace_every=10_000)
+    config = GACConfig(lam=0.8, alpha=1e-3, beta=3e-4, total_timesteps=600_000, trace_every=10_000)
     results = config.run_many(list(range(20)))
     tails = np.array([r.scalars["tail_pi_right_S0"] for r in results])
     target = corridor_fixed_points(0.8)[0].x  # 0.6387

@@ -25,8 +25,8 @@ from pglab.algos.offpolicy_control import (
 from pglab.envs.tiles import mountain_car_coder, pendulum_coder, pendulum_state
 
 # tiny budgets: behaviour episodes truncated at 200 steps
-TINY_MC = dict(behaviour_episodes=4, eval_every=2, behaviour_cap=200, eval_max_steps=100, eval_episodes=2)
-TINY_PENDULUM = dict(behaviour_episodes=4, eval_every=2, episode_steps=50, eval_episodes=2)
+TINY_MC = dict(episodes=4, eval_every=2, behaviour_cap=200, eval_max_steps=100, eval_episodes=2)
+TINY_PENDULUM = dict(episodes=4, eval_every=2, episode_steps=50, eval_episodes=2)
 
 
 # ---------------------------------------------------------------------------------------------------------
@@ -336,10 +336,10 @@ def test_configs_are_json_serialisable_dataclasses():
 
     for config in (MountainCarOffPolicyConfig(), PendulumOffPolicyConfig()):
         fields = config_dict(config)["fields"]
-        assert "evaluate_columns" not in fields and "behaviour_episodes" in fields
+        assert "evaluate_columns" not in fields and "episodes" in fields
         assert dataclasses.replace(config, lam=0.7).lam == 0.7
     for configs in (figure5_configs(20, 5), figure6_configs(20, 5)):
-        assert all(c.behaviour_episodes == 20 and c.eval_every == 5 for c in configs.values())
+        assert all(c.episodes == 20 and c.eval_every == 5 for c in configs.values())
     assert list(figure5_configs()) == ["Off-PAC", "GAC(λ=0.5)", "GAC(λ=0.9)"]
 
 
@@ -365,9 +365,9 @@ def test_configs_are_json_serialisable_dataclasses():
         ({"tiles": 2.5}, TypeError, "tiles must be an int"),
         ({"eval_every": 0}, ValueError, "eval_every must be an int >= 1"),
         (
-            {"behaviour_episodes": 150},
+            {"episodes": 150},
             ValueError,
-            "behaviour_episodes must be a multiple of eval_every=100, got 150",
+            "episodes must be a multiple of eval_every=100, got 150",
         ),
         ({"behaviour_cap": 0}, ValueError, "behaviour_cap must be an int >= 1"),
         ({"eval_max_steps": True}, TypeError, "eval_max_steps must be an int"),
@@ -395,7 +395,7 @@ def test_pendulum_config_validation_and_seeds():
 def test_mountain_car_offpac_learns_from_uniform_random_data():
     """After 10 uniform-random behaviour episodes (<= 50k steps) the target policy reaches the goal far faster than
     the random policy, which never reaches it within the 1000-step evaluation cap (seed 0, fixed)."""
-    config = figure5_configs(behaviour_episodes=10, eval_every=10)["Off-PAC"]
+    config = figure5_configs(episodes=10, eval_every=10)["Off-PAC"]
     table = config.run(0).tables["eval"]
     assert table["eval_steps_to_goal"].iloc[0] == 1000.0  # theta = 0: the uniform policy
     assert table["eval_steps_to_goal"].iloc[-1] < 400 and table["failures"].iloc[-1] == 0

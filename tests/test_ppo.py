@@ -442,7 +442,7 @@ def test_runs_with_an_unbounded_action_space():
         ("batch_size", 1, ValueError),  # advantage normalisation needs 2 samples
         ("n_epochs", 2.5, TypeError),
         ("total_timesteps", True, TypeError),
-        ("net_arch", (64, 0), ValueError),
+        ("hidden_sizes", (64, 0), ValueError),
         ("env_kwargs", {"max_episode_steps": 5}, TypeError),
         ("env_id", "NoSuchEnv-v0", gym.error.Error),
     ],

@@ -205,7 +205,9 @@ def test_learned_baseline_learns_the_continuous_cartpole():
 
 def test_categorical_reinforce_learns_cartpole_v1():
     random_mean = _random_policy_mean_return("CartPole-v1")
-    config = ReinforceConfig(env_id="CartPole-v1", init="uniform", lr=3e-3, episodes=200, test_episodes=10)
+    config = ReinforceConfig(
+        env_id="CartPole-v1", init="uniform", learning_rate=3e-3, episodes=200, test_episodes=10
+    )
     result = config.run(0)
     assert result.episodes["return"].iloc[-50:].mean() > 2.0 * random_mean
 
@@ -229,11 +231,15 @@ def test_same_seed_same_numbers_and_the_result_tables():
         ({"gamma": 1.5}, ValueError, r"ReinforceConfig\.gamma must be in \[0, 1\], got 1\.5"),
         ({"episodes": 0}, ValueError, r"ReinforceConfig\.episodes must be an int >= 1, got 0"),
         ({"episodes": 2.5}, TypeError, r"ReinforceConfig\.episodes must be an int"),
-        ({"lr": 0.0}, ValueError, r"ReinforceConfig\.lr must be in \(0, inf\), got 0\.0"),
         (
-            {"lr": float("nan")},
+            {"learning_rate": 0.0},
             ValueError,
-            r"ReinforceConfig\.lr must be a finite number in \(0, inf\), got nan",
+            r"ReinforceConfig\.learning_rate must be in \(0, inf\), got 0\.0",
+        ),
+        (
+            {"learning_rate": float("nan")},
+            ValueError,
+            r"ReinforceConfig\.learning_rate must be a finite number in \(0, inf\), got nan",
         ),
         (
             {"baseline": "mean"},
@@ -242,11 +248,11 @@ def test_same_seed_same_numbers_and_the_result_tables():
         ),
         ({"sigma": -1.0}, ValueError, r"ReinforceConfig\.sigma must be in \(0, inf\), got -1\.0"),
         (
-            {"hidden": (64, 0)},
+            {"hidden_sizes": (64, 0)},
             ValueError,
-            r"ReinforceConfig\.hidden must be a non-empty tuple of ints >= 1, got \(64, 0\)",
+            r"ReinforceConfig\.hidden_sizes must be a non-empty tuple of ints >= 1, got \(64, 0\)",
         ),
-        ({"hidden": [64]}, TypeError, r"ReinforceConfig\.hidden must be a non-empty tuple"),
+        ({"hidden_sizes": [64]}, TypeError, r"ReinforceConfig\.hidden_sizes must be a non-empty tuple"),
         ({"init": "xavier"}, ValueError, r"ReinforceConfig\.init must be one of"),
         ({"learn_sigma": 1}, TypeError, r"ReinforceConfig\.learn_sigma must be a bool"),
         ({"env_id": "NoSuchEnv-v9"}, ValueError, r"ReinforceConfig\.env_id must be a registered"),

@@ -32,9 +32,9 @@ from pglab.algos.trpo import (
 )
 
 TINY = dict(
-    total_timesteps=1024, n_steps=256, net_arch=(16,), eval_every=512, eval_episodes=1, n_critic_updates=2
+    total_timesteps=1024, n_steps=256, hidden_sizes=(16,), eval_every=512, eval_episodes=1, n_critic_updates=2
 )
-QPROP_TINY = dict(critic_net_arch=(16,), critic_learning_starts=256, critic_updates_ratio=0.25)
+QPROP_TINY = dict(critic_hidden_sizes=(16,), critic_learning_starts=256, critic_updates_ratio=0.25)
 
 
 def small_policy(seed: int = 0, obs_dim: int = 3, act_dim: int = 2) -> GaussianPolicy:

@@ -83,8 +83,8 @@ def test_check_real_message_names_field_value_and_interval():
         check_real("ReinforceConfig", "gamma", 1.5, 0, 1)
     assert str(info.value) == "ReinforceConfig.gamma must be in [0, 1], got 1.5"
     with pytest.raises(ValueError) as info:
-        check_real("ReinforceConfig", "lr", math.nan, 0, low_open=True)
-    assert str(info.value) == "ReinforceConfig.lr must be a finite number in (0, inf), got nan"
+        check_real("ReinforceConfig", "learning_rate", math.nan, 0, low_open=True)
+    assert str(info.value) == "ReinforceConfig.learning_rate must be a finite number in (0, inf), got nan"
     with pytest.raises(ValueError) as info:
         check_real("C", "x", 5.0, high=2.0, high_open=True)
     assert str(info.value) == "C.x must be in (-inf, 2.0), got 5.0"
@@ -141,8 +141,8 @@ def test_check_widths_accepts_tuples_of_positive_ints():
 )
 def test_check_widths_rejects(value, error):
     with pytest.raises(error) as info:
-        check_widths("DDPGConfig", "net_arch", value)
-    assert str(info.value) == f"DDPGConfig.net_arch must be a non-empty tuple of ints >= 1, got {value!r}"
+        check_widths("DDPGConfig", "hidden_sizes", value)
+    assert str(info.value) == f"DDPGConfig.hidden_sizes must be a non-empty tuple of ints >= 1, got {value!r}"
 
 
 def test_check_widths_allow_empty_still_rejects_bad_widths():

@@ -50,15 +50,15 @@ class ActorCriticConfig:
     """Gymnasium env id (seed 004: CartPole-v1, Acrobot-v1, LunarLander-v3); Box(k) actions get a Gaussian policy."""
     episodes: int = 700
     """Training episodes (seed 004: CartPole 700, Acrobot 250, LunarLander 5000)."""
-    hidden: tuple[int, ...] = (128, 64)
+    hidden_sizes: tuple[int, ...] = (128, 64)
     """Hidden widths of the actor MLP, ReLU (seed 004)."""
-    value_hidden: tuple[int, ...] = (128, 64)
+    value_hidden_sizes: tuple[int, ...] = (128, 64)
     """Hidden widths of the critic MLP, ReLU (seed 004)."""
     init: str = "uniform"
     """Init of both MLPs: ``uniform`` (torch Linear's default, as seed 004) or ``normal`` (N(0, 1), the lab's)."""
-    policy_lr: float = 1e-4
+    learning_rate: float = 1e-4
     """Adam step size of the actor (seed 004, all envs)."""
-    value_lr: float = 1e-3
+    value_learning_rate: float = 1e-3
     """Adam step size of the critic (seed 004, all envs)."""
     gamma: float = 0.99
     """Discount factor (seed 004)."""
@@ -80,11 +80,11 @@ class ActorCriticConfig:
         if self.env_id not in gym.registry:
             raise ValueError(f"{name}.env_id must be a registered gymnasium env id, got {self.env_id!r}")
         check_int(name, "episodes", self.episodes, low=1)
-        check_widths(name, "hidden", self.hidden)
-        check_widths(name, "value_hidden", self.value_hidden)
+        check_widths(name, "hidden_sizes", self.hidden_sizes)
+        check_widths(name, "value_hidden_sizes", self.value_hidden_sizes)
         check_choice(name, "init", self.init, INIT_SCHEMES)
-        check_real(name, "policy_lr", self.policy_lr, low=0, low_open=True)
-        check_real(name, "value_lr", self.value_lr, low=0, low_open=True)
+        check_real(name, "learning_rate", self.learning_rate, low=0, low_open=True)
+        check_real(name, "value_learning_rate", self.value_learning_rate, low=0, low_open=True)
         check_real(name, "gamma", self.gamma, low=0, high=1)
         for flag in ("discount_updates", "bootstrap_truncated", "learn_sigma"):
             if not isinstance(getattr(self, flag), bool):
@@ -108,13 +108,13 @@ class ActorCriticConfig:
         seed_everything(seed)
         init_rng, action_rng = run_generators(seed)
         env = gym.make(self.env_id)
-        policy = make_policy(env, self.hidden, self.init, self.sigma, self.learn_sigma, init_rng)
-        value = ValueMLP(obs_dim(env), self.value_hidden, self.init, init_rng)
+        policy = make_policy(env, self.hidden_sizes, self.init, self.sigma, self.learn_sigma, init_rng)
+        value = ValueMLP(obs_dim(env), self.value_hidden_sizes, self.init, init_rng)
         # One Adam over both nets (a parameter group each, so each keeps its own step size; the update of every
         # parameter is that of a separate Adam) in torch's multi-tensor form: less Python overhead per step.
         groups = [
-            {"params": policy.parameters(), "lr": self.policy_lr},
-            {"params": value.parameters(), "lr": self.value_lr},
+            {"params": policy.parameters(), "lr": self.learning_rate},
+            {"params": value.parameters(), "lr": self.value_learning_rate},
         ]
         optimizer = torch.optim.Adam(groups, foreach=True)
 

@@ -59,7 +59,15 @@ from pglab.results import RunResult, episodes_frame
 from pglab.seeding import eval_seed
 
 #: Fields that may differ between the runs of one batch (everything else must be equal).
-PER_RUN_FIELDS = ("episodes", "lr", "baseline", "baseline_value", "standardize_eps", "sigma", "value_lr")
+PER_RUN_FIELDS = (
+    "episodes",
+    "learning_rate",
+    "baseline",
+    "baseline_value",
+    "standardize_eps",
+    "sigma",
+    "value_learning_rate",
+)
 #: torch.optim.Adam's defaults, which the lab uses.
 ADAM_BETAS, ADAM_EPS = (0.9, 0.999), 1e-8
 OBS_DIM = 4
@@ -109,8 +117,8 @@ def supports(config: ReinforceConfig) -> bool:
     """Whether the engine can train ``config``: the continuous cart-pole (+1 per step), one hidden layer."""
     return (
         isinstance(config, ReinforceConfig)
-        and len(config.hidden) == 1
-        and (config.baseline != "learned" or len(config.value_hidden) == 1)
+        and len(config.hidden_sizes) == 1
+        and (config.baseline != "learned" or len(config.value_hidden_sizes) == 1)
         and _env_spec(config.env_id) is not None
     )
 
@@ -305,11 +313,11 @@ class BatchedReinforce:
         self.learn_sigma = first.learn_sigma
 
         # Parameter layout: policy net, log-std (if learned), value net (if any run has a learned baseline).
-        self.policy_net = Net(0, first.hidden[0])
+        self.policy_net = Net(0, first.hidden_sizes[0])
         self.log_std_index = self.policy_net.end
         value_start = self.log_std_index + int(self.learn_sigma)
         any_learned = any(c.baseline == "learned" for c in self.configs)
-        self.value_net = Net(value_start, first.value_hidden[0]) if any_learned else None
+        self.value_net = Net(value_start, first.value_hidden_sizes[0]) if any_learned else None
         size = self.value_net.end if any_learned else value_start
 
         # Update windows: each episode is padded to its own window (the smallest of 64, 128, ... holding it), so
@@ -340,8 +348,8 @@ class BatchedReinforce:
                 self.shift[k], self.divisor[k] = returns_mean, returns_std + config.standardize_eps
         self.learned = np.array([c.baseline == "learned" for c in self.configs])
         self.neg_lr = np.empty((n, size))
-        self.neg_lr[:, :value_start] = -np.array([c.lr for c in self.configs])[:, None]
-        self.neg_lr[:, value_start:] = -np.array([c.value_lr for c in self.configs])[:, None]
+        self.neg_lr[:, :value_start] = -np.array([c.learning_rate for c in self.configs])[:, None]
+        self.neg_lr[:, value_start:] = -np.array([c.value_learning_rate for c in self.configs])[:, None]
 
         # Parameters (stream 1) and Adam moments, one (3, D) block per run; env and noise generators.
         self.block = _zeros((n, 3, size))
@@ -351,11 +359,13 @@ class BatchedReinforce:
             self.action_rngs.append(action_rng)
             self.env_rngs.append(seeding.np_random(seed)[0])
             params = self.block[k, 0]
-            self.policy_net.load(params, mlp_init_arrays((OBS_DIM, *first.hidden, 1), config.init, init_rng))
+            self.policy_net.load(
+                params, mlp_init_arrays((OBS_DIM, *first.hidden_sizes, 1), config.init, init_rng)
+            )
             if config.learn_sigma:
                 params[self.log_std_index] = np.log(config.sigma)
             if config.baseline == "learned":
-                sizes = (OBS_DIM, *first.value_hidden, 1)
+                sizes = (OBS_DIM, *first.value_hidden_sizes, 1)
                 self.value_net.load(params, mlp_init_arrays(sizes, config.value_init, init_rng))
         self.adam_steps = np.zeros(n, dtype=np.int64)
         self.correction1, self.correction2_sqrt = adam_tables(int(self.budget.max()))

@@ -224,7 +224,7 @@ class OffPolicyConfig:
     """Polyak coefficient of the target networks (SB3 default)."""
     learning_rate: float = 1e-3
     """Adam step size of every network (zoo Pendulum-v1 and SB3 DDPG default: 1e-3)."""
-    net_arch: tuple = (400, 300)
+    hidden_sizes: tuple = (400, 300)
     """Hidden widths of the actor and of the critic, ReLU (zoo Pendulum-v1: [400, 300])."""
     action_noise_std: float = 0.1
     """Std of the Gaussian exploration noise added to the scaled action in [-1, 1] (zoo Pendulum-v1: 0.1)."""
@@ -259,7 +259,7 @@ class OffPolicyConfig:
         check_real(owner, "tau", self.tau, 0.0, 1.0, low_open=True)
         check_real(owner, "learning_rate", self.learning_rate, 0.0, low_open=True)
         check_real(owner, "action_noise_std", self.action_noise_std, 0.0)
-        check_widths(owner, "net_arch", self.net_arch)
+        check_widths(owner, "hidden_sizes", self.hidden_sizes)
         env = make_env(self.env_id, self.env_kwargs)
         try:
             check_box_env(owner, env)
@@ -315,9 +315,9 @@ class SB3DDPGConfig(DDPGConfig):
 class QNetwork(nn.Module):
     """Q_w(s, a): a ReLU MLP on the concatenation [s, a] (SB3's ``ContinuousCritic`` with one critic)."""
 
-    def __init__(self, obs_dim: int, act_dim: int, net_arch: tuple[int, ...]) -> None:
+    def __init__(self, obs_dim: int, act_dim: int, hidden_sizes: tuple[int, ...]) -> None:
         super().__init__()
-        self.q = mlp((obs_dim + act_dim, *net_arch, 1))
+        self.q = mlp((obs_dim + act_dim, *hidden_sizes, 1))
 
     def forward(self, obs: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
         return self.q(torch.cat([obs, action], dim=-1))
@@ -326,9 +326,9 @@ class QNetwork(nn.Module):
 class DeterministicActor(nn.Module):
     """mu_theta(s) = tanh(MLP(s)) in [-1, 1]^d (SB3's TD3/DDPG ``Actor``)."""
 
-    def __init__(self, obs_dim: int, act_dim: int, net_arch: tuple[int, ...]) -> None:
+    def __init__(self, obs_dim: int, act_dim: int, hidden_sizes: tuple[int, ...]) -> None:
         super().__init__()
-        self.mu = mlp((obs_dim, *net_arch, act_dim), output=nn.Tanh())
+        self.mu = mlp((obs_dim, *hidden_sizes, act_dim), output=nn.Tanh())
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
         return self.mu(obs)
@@ -342,11 +342,11 @@ class GaussianActor(nn.Module):
     """a_theta(s, eps) = tanh(mu(s) + sigma(s) eps): a ReLU trunk with a mean head and a log-std head
     (SB3's SAC ``Actor`` without gSDE); ``eps = 0`` gives the deterministic action tanh(mu(s))."""
 
-    def __init__(self, obs_dim: int, act_dim: int, net_arch: tuple[int, ...]) -> None:
+    def __init__(self, obs_dim: int, act_dim: int, hidden_sizes: tuple[int, ...]) -> None:
         super().__init__()
-        self.trunk = mlp((obs_dim, *net_arch), output=nn.ReLU())
-        self.mean = nn.Linear(net_arch[-1], act_dim)
-        self.log_std = nn.Linear(net_arch[-1], act_dim)
+        self.trunk = mlp((obs_dim, *hidden_sizes), output=nn.ReLU())
+        self.mean = nn.Linear(hidden_sizes[-1], act_dim)
+        self.log_std = nn.Linear(hidden_sizes[-1], act_dim)
 
     def distribution(self, obs: torch.Tensor) -> torch.distributions.Normal:
         """The Gaussian of the pre-squash action u = mu(s) + sigma(s) eps."""
@@ -382,17 +382,17 @@ class DDPGAgent:
     def __init__(self, cfg: OffPolicyConfig, obs_dim: int, act_dim: int) -> None:
         self.gamma, self.tau, self.noise_std, self.act_dim = cfg.gamma, cfg.tau, cfg.action_noise_std, act_dim
         # creation order of SB3's TD3Policy._build: actor, actor target, critic, critic target
-        self.actor = self.make_actor(obs_dim, act_dim, cfg.net_arch)
-        self.actor_target = hard_copy(self.make_actor(obs_dim, act_dim, cfg.net_arch))
+        self.actor = self.make_actor(obs_dim, act_dim, cfg.hidden_sizes)
+        self.actor_target = hard_copy(self.make_actor(obs_dim, act_dim, cfg.hidden_sizes))
         self.actor_target.load_state_dict(self.actor.state_dict())
-        self.critic = QNetwork(obs_dim, act_dim, cfg.net_arch)
-        self.critic_target = hard_copy(QNetwork(obs_dim, act_dim, cfg.net_arch))
+        self.critic = QNetwork(obs_dim, act_dim, cfg.hidden_sizes)
+        self.critic_target = hard_copy(QNetwork(obs_dim, act_dim, cfg.hidden_sizes))
         self.critic_target.load_state_dict(self.critic.state_dict())
         self.actor_opt = adam(self.actor.parameters(), cfg.learning_rate)
         self.critic_opt = adam(self.critic.parameters(), cfg.learning_rate)
 
-    def make_actor(self, obs_dim: int, act_dim: int, net_arch: tuple[int, ...]) -> nn.Module:
-        return DeterministicActor(obs_dim, act_dim, net_arch)
+    def make_actor(self, obs_dim: int, act_dim: int, hidden_sizes: tuple[int, ...]) -> nn.Module:
+        return DeterministicActor(obs_dim, act_dim, hidden_sizes)
 
     def actor_action(self, actor: nn.Module, obs: torch.Tensor) -> torch.Tensor:
         """The action whose critic gradient trains the actor (and, for the target actor, forms the target)."""
@@ -433,8 +433,8 @@ class DDPGAgent:
 class SVG0Agent(DDPGAgent):
     """DDPG with a reparameterised stochastic actor: a_theta(s, eps) = tanh(mu(s) + sigma(s) eps)."""
 
-    def make_actor(self, obs_dim: int, act_dim: int, net_arch: tuple[int, ...]) -> nn.Module:
-        return GaussianActor(obs_dim, act_dim, net_arch)
+    def make_actor(self, obs_dim: int, act_dim: int, hidden_sizes: tuple[int, ...]) -> nn.Module:
+        return GaussianActor(obs_dim, act_dim, hidden_sizes)
 
     def actor_action(self, actor: nn.Module, obs: torch.Tensor) -> torch.Tensor:
         return actor(obs, torch.randn(obs.shape[0], self.act_dim))
@@ -577,7 +577,7 @@ def train_sb3_ddpg(cfg: SB3DDPGConfig, seed: int, progress: bool = False) -> Run
         train_freq=cfg.train_freq,
         gradient_steps=cfg.gradient_steps,
         action_noise=noise,
-        policy_kwargs={"net_arch": list(cfg.net_arch)},
+        policy_kwargs={"net_arch": list(cfg.hidden_sizes)},
         seed=seed,
         device="cpu",
     )

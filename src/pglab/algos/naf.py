@@ -44,12 +44,12 @@ class NAFNetwork(nn.Module):
     """Q(s, a) = V(s) - 1/2 (a - mu(s))^T L(s) L(s)^T (a - mu(s)) with separate ReLU MLPs for V, mu and L
     (rllab++'s ``NAFMLPQFunction`` with its default ``action_merge_layer=0``: no shared layers)."""
 
-    def __init__(self, obs_dim: int, act_dim: int, net_arch: tuple[int, ...]) -> None:
+    def __init__(self, obs_dim: int, act_dim: int, hidden_sizes: tuple[int, ...]) -> None:
         super().__init__()
         self.obs_dim, self.act_dim = obs_dim, act_dim
-        self.v_net = mlp((obs_dim, *net_arch, 1))
-        self.mu_net = mlp((obs_dim, *net_arch, act_dim), output=nn.Tanh())
-        self.l_net = mlp((obs_dim, *net_arch, act_dim * (act_dim + 1) // 2))
+        self.v_net = mlp((obs_dim, *hidden_sizes, 1))
+        self.mu_net = mlp((obs_dim, *hidden_sizes, act_dim), output=nn.Tanh())
+        self.l_net = mlp((obs_dim, *hidden_sizes, act_dim * (act_dim + 1) // 2))
         rows, cols = torch.tril_indices(act_dim, act_dim)
         self.register_buffer("rows", rows, persistent=False)
         self.register_buffer("cols", cols, persistent=False)
@@ -87,7 +87,7 @@ class NAFAgent:
 
     def __init__(self, cfg: OffPolicyConfig, obs_dim: int, act_dim: int) -> None:
         self.gamma, self.tau, self.noise_std, self.act_dim = cfg.gamma, cfg.tau, cfg.action_noise_std, act_dim
-        self.q = NAFNetwork(obs_dim, act_dim, cfg.net_arch)
+        self.q = NAFNetwork(obs_dim, act_dim, cfg.hidden_sizes)
         self.q_target = hard_copy(self.q)
         self.opt = adam(self.q.parameters(), cfg.learning_rate)
 

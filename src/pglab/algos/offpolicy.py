@@ -316,7 +316,7 @@ def make_tabular_env(
 def _validate_common(owner: str, config, behaviour=None) -> None:
     """Fields every config here has; env_id must name a registered tabular pglab env."""
     check_real(owner, "gamma", config.gamma, 0.0, 1.0)
-    check_int(owner, "total_steps", config.total_steps, 1)
+    check_int(owner, "total_timesteps", config.total_timesteps, 1)
     check_int(owner, "trace_every", config.trace_every, 1)
     check_choice(owner, "features", config.features, FEATURES)
     if not isinstance(config.env_id, str) or config.env_id not in gym.registry:
@@ -432,7 +432,7 @@ class _Log:
 def train_actor_critic(
     env: TabularBatchEnv,
     learner: LinearOffPolicyActorCritic,
-    total_steps: int,
+    total_timesteps: int,
     trace_every: int,
     seeds: list[int],
     progress: bool = False,
@@ -460,9 +460,9 @@ def train_actor_critic(
     snapshot(0)
     with np.errstate(over="ignore", invalid="ignore"):
         for done_steps in tqdm(
-            range(0, total_steps, trace_every), disable=not progress, desc="steps / trace_every"
+            range(0, total_timesteps, trace_every), disable=not progress, desc="steps / trace_every"
         ):
-            block = env.collect(min(trace_every, total_steps - done_steps), rngs)
+            block = env.collect(min(trace_every, total_timesteps - done_steps), rngs)
             # inputs that do not depend on the learner, prepared for the whole block (in chunks bounding memory)
             chunk = max(1, _PREPARE_FLOATS // (len(seeds) * env.n_features))
             for lo in range(0, len(block.obs), chunk):
@@ -508,7 +508,7 @@ class _LinearActorCriticConfig:
     """Step size of the GTD secondary weights h; None = alpha (reference §3.7's theta -> 2 theta setting)."""
     beta: float = 3e-5
     """Actor step size (reference §3.7, with 2e7 steps; 3e-4 with 6e5 steps also works for lambda <= 0.8)."""
-    total_steps: int = 20_000_000
+    total_timesteps: int = 20_000_000
     """Behaviour steps per run (reference §3.7)."""
     trace_every: int = 10_000
     """Steps between snapshots of the target policy and critic (the ``trace`` table)."""
@@ -542,7 +542,7 @@ class _LinearActorCriticConfig:
             alpha_h=self.alpha if self.alpha_h is None else self.alpha_h,
             **self._learner_options(),
         )
-        return train_actor_critic(env, learner, self.total_steps, self.trace_every, seeds, progress)
+        return train_actor_critic(env, learner, self.total_timesteps, self.trace_every, seeds, progress)
 
     def run(self, seed: int, progress: bool = False) -> RunResult:
         """Train one run from scratch."""
@@ -622,7 +622,7 @@ class QLearningConfig:
     """Step size (not given by the deck; a common tabular choice)."""
     epsilon: float = 0.1
     """Exploration rate of the behaviour policy (reference §4.2's epsilon-greedy values use 0.1)."""
-    total_steps: int = 200_000
+    total_timesteps: int = 200_000
     """Steps per run."""
     trace_every: int = 1_000
     """Steps between snapshots of Q and the policies (the ``trace`` table)."""
@@ -664,8 +664,8 @@ class QLearningConfig:
         snapshot(0)
         rows = np.arange(n_runs)
         with np.errstate(over="ignore", invalid="ignore"):
-            for done_steps in tqdm(range(0, self.total_steps, self.trace_every), disable=not progress):
-                n_steps = min(self.trace_every, self.total_steps - done_steps)
+            for done_steps in tqdm(range(0, self.total_timesteps, self.trace_every), disable=not progress):
+                n_steps = min(self.trace_every, self.total_timesteps - done_steps)
                 u = np.stack([rng.random((n_steps, 3)) for rng in rngs], axis=1)
                 rewards, dones = np.empty((n_steps, n_runs)), np.empty((n_steps, n_runs), dtype=bool)
                 for t in range(n_steps):

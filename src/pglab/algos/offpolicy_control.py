@@ -176,7 +176,7 @@ class _OffPolicyControlConfig:
     """Tilings of the tile coder (Sutton & Barto's Mountain Car coder, reference continuous_control.md §3.2)."""
     tiles: int = 8
     """Tiles per dimension and tiling (8 x 8, as num_tilings)."""
-    behaviour_episodes: int = 1_000
+    episodes: int = 1_000
     """Behaviour episodes per run (a multiple of eval_every)."""
     eval_every: int = 100
     """Behaviour episodes between evaluations of the target policy (seed 000: every 100 episodes)."""
@@ -191,12 +191,11 @@ class _OffPolicyControlConfig:
         check_choice(owner, "critic", self.critic, CRITICS)
         for name in ("alpha", "beta") + (("alpha_h",) if self.alpha_h is not None else ()):
             check_real(owner, name, getattr(self, name), 0.0)
-        for name in ("num_tilings", "tiles", "behaviour_episodes", "eval_every", "eval_episodes"):
+        for name in ("num_tilings", "tiles", "episodes", "eval_every", "eval_episodes"):
             check_int(owner, name, getattr(self, name), 1)
-        if self.behaviour_episodes % self.eval_every:
+        if self.episodes % self.eval_every:
             raise ValueError(
-                f"{owner}.behaviour_episodes must be a multiple of eval_every={self.eval_every}, "
-                f"got {self.behaviour_episodes}"
+                f"{owner}.episodes must be a multiple of eval_every={self.eval_every}, got {self.episodes}"
             )
 
     # --- what a task supplies -------------------------------------------------------------------
@@ -277,10 +276,10 @@ class _OffPolicyControlConfig:
 
         for r in range(n_runs):
             evaluate(r)
-        bar = tqdm(total=self.behaviour_episodes, disable=not progress, desc="behaviour episodes")
+        bar = tqdm(total=self.episodes, disable=not progress, desc="behaviour episodes")
         obs, first = env.reset(start_rngs), np.ones(n_runs, dtype=bool)
         with np.errstate(over="ignore", invalid="ignore"):
-            while (finished < self.behaviour_episodes).any():
+            while (finished < self.episodes).any():
                 # 1. a block of behaviour data (it does not depend on the learner), tile-coded at once
                 draws = [self.behaviour(rng, BLOCK_STEPS) for rng in action_rngs]
                 actions = np.stack([a for a, _ in draws], axis=1)
@@ -310,7 +309,7 @@ class _OffPolicyControlConfig:
                     done = block["done"][t]
                     episode_return += block["reward"][t]
                     episode_length += 1
-                    for r in np.flatnonzero(done & (finished < self.behaviour_episodes)).tolist():
+                    for r in np.flatnonzero(done & (finished < self.episodes)).tolist():
                         returns[r].append(float(episode_return[r]))
                         lengths[r].append(int(episode_length[r]))
                         walls[r].append(time.perf_counter() - start)
@@ -318,10 +317,10 @@ class _OffPolicyControlConfig:
                         steps_done[r] += episode_length[r]
                         if finished[r] % self.eval_every == 0:
                             evaluate(r)
-                        if finished[r] == self.behaviour_episodes:  # the run is over; the others go on
+                        if finished[r] == self.episodes:  # the run is over; the others go on
                             final_w[r], final_theta[r] = learner.w[r], learner.theta[r]
                     episode_return[done], episode_length[done] = 0.0, 0
-                    if (finished >= self.behaviour_episodes).all():
+                    if (finished >= self.episodes).all():
                         break
                 bar.update(int(finished.min()) - bar.n)
         bar.close()
@@ -429,7 +428,7 @@ class PendulumOffPolicyConfig(_OffPolicyControlConfig):
     """Critic step size before division by the active features (RECON, :data:`PENDULUM_STEP_SIZES`)."""
     beta: float = 0.0003
     """Actor step size before division by the active features (RECON, :data:`PENDULUM_STEP_SIZES`)."""
-    behaviour_episodes: int = 2_000
+    episodes: int = 2_000
     """Behaviour episodes (of episode_steps steps) per run."""
     episode_steps: int = 200
     """Length of behaviour and evaluation episodes (Pendulum-v1's time limit; truncation bootstraps)."""
@@ -496,9 +495,7 @@ def _label(algorithm: str, lam: float) -> str:
     return "Off-PAC" if algorithm == "offpac" else f"GAC(λ={lam:g})"
 
 
-def figure5_configs(
-    behaviour_episodes: int = 1_000, eval_every: int = 100
-) -> dict[str, MountainCarOffPolicyConfig]:
+def figure5_configs(episodes: int = 1_000, eval_every: int = 100) -> dict[str, MountainCarOffPolicyConfig]:
     """F5: Off-PAC vs GAC(lambda = 0.5, 0.9) on Mountain Car, keyed by plot label; only the budget varies.
 
     Plot ``sweep.table("eval")`` with ``x="behaviour_episode", y="eval_steps_to_goal"``.
@@ -509,16 +506,14 @@ def figure5_configs(
             lam=lam,
             alpha=alpha,
             beta=beta,
-            behaviour_episodes=behaviour_episodes,
+            episodes=episodes,
             eval_every=eval_every,
         )
         for (algorithm, lam), (alpha, beta) in MOUNTAIN_CAR_STEP_SIZES.items()
     }
 
 
-def figure6_configs(
-    behaviour_episodes: int = 2_000, eval_every: int = 100
-) -> dict[str, PendulumOffPolicyConfig]:
+def figure6_configs(episodes: int = 2_000, eval_every: int = 100) -> dict[str, PendulumOffPolicyConfig]:
     """F6: the linear Gaussian actor on Pendulum (Off-PAC and GAC(0.5)), keyed by plot label.
 
     Plot ``sweep.table("eval")`` with ``x="behaviour_episode", y="eval_return"``.
@@ -529,7 +524,7 @@ def figure6_configs(
             lam=lam,
             alpha=alpha,
             beta=beta,
-            behaviour_episodes=behaviour_episodes,
+            episodes=episodes,
             eval_every=eval_every,
         )
         for (algorithm, lam), (alpha, beta) in PENDULUM_STEP_SIZES.items()

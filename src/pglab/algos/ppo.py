@@ -76,7 +76,7 @@ class PPOConfig:
     """Weight of the value loss (SB3 default)."""
     max_grad_norm: float = 0.5
     """Global gradient-norm clip (SB3 default)."""
-    net_arch: tuple = (64, 64)
+    hidden_sizes: tuple = (64, 64)
     """Hidden sizes of both the policy and the value MLP, tanh activations (SB3 MlpPolicy default)."""
     log_std_init: float = 0.0
     """Initial log-std of Gaussian policies, i.e. std 1 (SB3 default)."""
@@ -105,7 +105,7 @@ class PPOConfig:
         check_real(owner, "adam_eps", self.adam_eps, 0.0, low_open=True)
         if not isinstance(self.normalize_advantage, bool):
             raise TypeError(f"{owner}.normalize_advantage must be a bool, got {self.normalize_advantage!r}")
-        check_widths(owner, "net_arch", self.net_arch, allow_empty=True)
+        check_widths(owner, "hidden_sizes", self.hidden_sizes, allow_empty=True)
         if self.normalize_advantage and self.n_steps * self.n_envs < 2:
             raise ValueError(f"{owner}: n_steps * n_envs must be >= 2 to normalise advantages, got 1")
         env = make_env(self.env_id, self.env_kwargs)
@@ -266,11 +266,11 @@ class ActorCritic:
     All parameters live in ``self.params`` (one float32 vector) and their gradients in ``self.grad``.
     """
 
-    def __init__(self, obs_dim: int, action_space: spaces.Space, net_arch, log_std_init: float, rng):
+    def __init__(self, obs_dim: int, action_space: spaces.Space, hidden_sizes, log_std_init: float, rng):
         gaussian = isinstance(action_space, spaces.Box)
         n_out = action_space.shape[0] if gaussian else int(action_space.n)
-        pi_shapes = mlp_shapes([obs_dim, *net_arch, n_out])
-        vf_shapes = mlp_shapes([obs_dim, *net_arch, 1])
+        pi_shapes = mlp_shapes([obs_dim, *hidden_sizes, n_out])
+        vf_shapes = mlp_shapes([obs_dim, *hidden_sizes, 1])
         shapes = pi_shapes + vf_shapes + ([(n_out,)] if gaussian else [])
         self.params = np.zeros(sum(math.prod(s) for s in shapes), np.float32)
         self.grad = np.zeros_like(self.params)
@@ -541,7 +541,7 @@ def train(cfg: PPOConfig, seed: int, progress: bool = False) -> RunResult:
     envs = SyncEnvs(cfg.env_id, cfg.env_kwargs, cfg.n_envs, seed)
     space = envs.envs[0].action_space
     obs_dim = envs.obs.shape[1]
-    ac = ActorCritic(obs_dim, space, cfg.net_arch, cfg.log_std_init, rng)
+    ac = ActorCritic(obs_dim, space, cfg.hidden_sizes, cfg.log_std_init, rng)
     optimizer = Adam(ac.params, cfg.learning_rate, cfg.adam_eps)
     T, n = cfg.n_steps, cfg.n_envs
     buf = Rollout.empty(T, n, obs_dim, space)

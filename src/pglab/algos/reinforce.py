@@ -134,11 +134,11 @@ class ReinforceConfig:
     """Gymnasium env id; Box(k) actions get a Gaussian policy, Discrete ones a categorical policy (seed 004)."""
     episodes: int = 1000
     """Training episodes (the starter's ``--train_episodes``; seed 002 uses 50,000)."""
-    hidden: tuple[int, ...] = (64,)
+    hidden_sizes: tuple[int, ...] = (64,)
     """Hidden layer widths of the policy MLP (starter: one layer of 64, ReLU)."""
     init: str = "normal"
     """Policy weight init: ``normal`` = N(0, 1) weights, zero biases (starter) or ``uniform`` (torch Linear default)."""
-    lr: float = 5e-3
+    learning_rate: float = 5e-3
     """Adam step size of the policy (starter)."""
     gamma: float = 0.98
     """Discount factor (starter, seed 002)."""
@@ -152,11 +152,11 @@ class ReinforceConfig:
     """Standard deviation of the Gaussian policy (starter: variance 5), the initial one if learned."""
     learn_sigma: bool = False
     """Learn a state-independent log-std with the policy (the lab's fixed variance if False)."""
-    value_hidden: tuple[int, ...] = (64,)
+    value_hidden_sizes: tuple[int, ...] = (64,)
     """Hidden widths of the learned baseline's value MLP (seed 004's CartPole value net as coded: 4-64-1)."""
     value_init: str = "uniform"
     """Init of the value MLP (torch Linear's default distribution)."""
-    value_lr: float = 1e-2
+    value_learning_rate: float = 1e-2
     """Adam step size of the value MLP, loss ``mean((V(s_t) - v_t)^2)`` (seed 004's CartPole alpha_value)."""
     test_episodes: int = 100
     """Deterministic test episodes after training (the starter's ``--test``: 100, mean action)."""
@@ -168,9 +168,9 @@ class ReinforceConfig:
         if self.env_id not in gym.registry:
             raise ValueError(f"{name}.env_id must be a registered gymnasium env id, got {self.env_id!r}")
         check_int(name, "episodes", self.episodes, low=1)
-        check_widths(name, "hidden", self.hidden)
+        check_widths(name, "hidden_sizes", self.hidden_sizes)
         check_choice(name, "init", self.init, INIT_SCHEMES)
-        check_real(name, "lr", self.lr, low=0, low_open=True)
+        check_real(name, "learning_rate", self.learning_rate, low=0, low_open=True)
         check_real(name, "gamma", self.gamma, low=0, high=1)
         check_choice(name, "baseline", self.baseline, BASELINES)
         check_real(name, "baseline_value", self.baseline_value)
@@ -178,9 +178,9 @@ class ReinforceConfig:
         check_real(name, "sigma", self.sigma, low=0, low_open=True)
         if not isinstance(self.learn_sigma, bool):
             raise TypeError(f"{name}.learn_sigma must be a bool, got {self.learn_sigma!r}")
-        check_widths(name, "value_hidden", self.value_hidden)
+        check_widths(name, "value_hidden_sizes", self.value_hidden_sizes)
         check_choice(name, "value_init", self.value_init, INIT_SCHEMES)
-        check_real(name, "value_lr", self.value_lr, low=0, low_open=True)
+        check_real(name, "value_learning_rate", self.value_learning_rate, low=0, low_open=True)
         check_int(name, "test_episodes", self.test_episodes, low=0)
 
     def run(self, seed: int, progress: bool = False) -> RunResult:
@@ -192,12 +192,12 @@ class ReinforceConfig:
         seed_everything(seed)  # python, numpy, torch (one thread); the streams below are separate
         init_rng, action_rng = run_generators(seed)
         env = gym.make(self.env_id)
-        policy = make_policy(env, self.hidden, self.init, self.sigma, self.learn_sigma, init_rng)
-        optimizer = torch.optim.Adam(policy.parameters(), lr=self.lr)
+        policy = make_policy(env, self.hidden_sizes, self.init, self.sigma, self.learn_sigma, init_rng)
+        optimizer = torch.optim.Adam(policy.parameters(), lr=self.learning_rate)
         value = value_optimizer = None
         if self.baseline == "learned":
-            value = ValueMLP(obs_dim(env), self.value_hidden, self.value_init, init_rng)
-            value_optimizer = torch.optim.Adam(value.parameters(), lr=self.value_lr)
+            value = ValueMLP(obs_dim(env), self.value_hidden_sizes, self.value_init, init_rng)
+            value_optimizer = torch.optim.Adam(value.parameters(), lr=self.value_learning_rate)
 
         returns, lengths, walls = [], [], []
         start = time.perf_counter()

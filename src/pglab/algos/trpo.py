@@ -102,7 +102,7 @@ class TRPOConfig:
     """Adam step size of the value function (sb3-contrib default)."""
     batch_size: int = 128
     """Minibatch size of the value-function updates (sb3-contrib default)."""
-    net_arch: tuple = (64, 64)
+    hidden_sizes: tuple = (64, 64)
     """Hidden widths of the policy mean and of the value MLP, tanh (SB3 MlpPolicy default)."""
     log_std_init: float = 0.0
     """Initial log-std of the Gaussian policy (SB3 default)."""
@@ -144,7 +144,7 @@ class TRPOConfig:
         )
         check_real(owner, "learning_rate", self.learning_rate, 0.0, low_open=True)
         check_real(owner, "log_std_init", self.log_std_init)
-        check_widths(owner, "net_arch", self.net_arch)
+        check_widths(owner, "hidden_sizes", self.hidden_sizes)
         if not isinstance(self.normalize_advantage, bool):
             raise TypeError(f"{owner}.normalize_advantage must be a bool, got {self.normalize_advantage!r}")
         env = make_env(self.env_id, self.env_kwargs)
@@ -167,7 +167,7 @@ class QPropConfig(TRPOConfig):
     eta: str = "conservative"
     """Control-variate weight: ``zero`` (= TRPO), ``one``, ``conservative`` or ``aggressive`` (Q-Prop paper;
     conservative is its headline variant)."""
-    critic_net_arch: tuple = (100, 100)
+    critic_hidden_sizes: tuple = (100, 100)
     """Hidden widths of the ReLU critic Q_w(s, a) on [s, a] (pglab's choice)."""
     critic_learning_rate: float = 1e-3
     """Adam step size of the critic (rllab++ ``qf_learning_rate``)."""
@@ -189,7 +189,7 @@ class QPropConfig(TRPOConfig):
         super().__post_init__()
         owner = type(self).__name__
         check_choice(owner, "eta", self.eta, ETAS)
-        check_widths(owner, "critic_net_arch", self.critic_net_arch)
+        check_widths(owner, "critic_hidden_sizes", self.critic_hidden_sizes)
         check_real(owner, "critic_learning_rate", self.critic_learning_rate, 0.0, low_open=True)
         check_int(owner, "critic_batch_size", self.critic_batch_size, 1)
         check_real(owner, "critic_tau", self.critic_tau, 0.0, 1.0, low_open=True)
@@ -218,10 +218,10 @@ class GaussianPolicy(nn.Module):
     """pi_theta(a|s) = N(mu_theta(s), diag(exp(log_std))^2), log_std a free parameter vector."""
 
     def __init__(
-        self, obs_dim: int, act_dim: int, net_arch: tuple[int, ...], log_std_init: float = 0.0
+        self, obs_dim: int, act_dim: int, hidden_sizes: tuple[int, ...], log_std_init: float = 0.0
     ) -> None:
         super().__init__()
-        self.mean = tanh_mlp((obs_dim, *net_arch, act_dim), output_gain=0.01)
+        self.mean = tanh_mlp((obs_dim, *hidden_sizes, act_dim), output_gain=0.01)
         self.log_std = nn.Parameter(torch.full((act_dim,), float(log_std_init)))
 
     def distribution(self, obs: torch.Tensor) -> torch.distributions.Normal:
@@ -434,7 +434,7 @@ class QPropCritic:
 
     def __init__(self, cfg: QPropConfig, obs_dim: int, act_dim: int, seed: int) -> None:
         self.cfg = cfg
-        self.q = QNetwork(obs_dim, act_dim, cfg.critic_net_arch)
+        self.q = QNetwork(obs_dim, act_dim, cfg.critic_hidden_sizes)
         self.q_target = hard_copy(self.q)
         self.opt = adam(self.q.parameters(), cfg.critic_learning_rate)
         self.buffer = ReplayBuffer(cfg.replay_size, obs_dim, act_dim)
@@ -494,8 +494,8 @@ def train(cfg: TRPOConfig, seed: int, progress: bool = False) -> RunResult:
     env, eval_env = make_env(cfg.env_id, cfg.env_kwargs), make_env(cfg.env_id, cfg.env_kwargs)
     obs_dim, act_dim = env.observation_space.shape[0], env.action_space.shape[0]
     low, high = env.action_space.low, env.action_space.high
-    policy = GaussianPolicy(obs_dim, act_dim, cfg.net_arch, cfg.log_std_init)
-    vf = tanh_mlp((obs_dim, *cfg.net_arch, 1), output_gain=1.0)
+    policy = GaussianPolicy(obs_dim, act_dim, cfg.hidden_sizes, cfg.log_std_init)
+    vf = tanh_mlp((obs_dim, *cfg.hidden_sizes, 1), output_gain=1.0)
     vf_opt = torch.optim.Adam(vf.parameters(), lr=cfg.learning_rate, foreach=True)
     critic = QPropCritic(cfg, obs_dim, act_dim, seed) if isinstance(cfg, QPropConfig) else None
 

@@ -78,13 +78,13 @@ def seed_004_configs(env_name: str, budget: Budget, test_episodes: int = 100) ->
     reinforce = ReinforceConfig(
         env_id=env_id,
         episodes=budget.reinforce_episodes,
-        hidden=(128, 64) if env_name == "CartPole" else wide,
+        hidden_sizes=(128, 64) if env_name == "CartPole" else wide,
         init="uniform",
-        lr=1e-4 if lunar else 1e-3,
+        learning_rate=1e-4 if lunar else 1e-3,
         gamma=0.99,
         baseline="learned",
-        value_hidden=(64,) if env_name == "CartPole" else wide,
-        value_lr=1e-4 if lunar else 1e-2,
+        value_hidden_sizes=(64,) if env_name == "CartPole" else wide,
+        value_learning_rate=1e-4 if lunar else 1e-2,
         test_episodes=test_episodes,
     )
     actor_critic = ActorCriticConfig(
@@ -105,7 +105,7 @@ def seed_004_configs(env_name: str, budget: Budget, test_episodes: int = 100) ->
         clip_range=0.2,
         ent_coef=0.01,
         max_grad_norm=1e9,  # seed 004 clips no gradient; PPOConfig needs a finite bound
-        net_arch=(128, 64),
+        hidden_sizes=(128, 64),
         test_episodes=test_episodes,
     )
     return {REINFORCE: reinforce, ACTOR_CRITIC: actor_critic, PPO: ppo}

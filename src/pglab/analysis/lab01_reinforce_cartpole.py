@@ -72,7 +72,7 @@ def initial_policy(config: ReinforceConfig, seed: int):
     """
     init_rng, action_rng = run_generators(seed)
     env = gym.make(config.env_id)
-    policy = make_policy(env, config.hidden, config.init, config.sigma, config.learn_sigma, init_rng)
+    policy = make_policy(env, config.hidden_sizes, config.init, config.sigma, config.learn_sigma, init_rng)
     env.close()
     return policy, action_rng
 
