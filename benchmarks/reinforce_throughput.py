@@ -35,8 +35,8 @@ import numpy as np  # noqa: E402
 import torch  # noqa: E402
 
 import pglab  # noqa: E402, F401  (registers pglab/ContinuousCartPole-v0)
-from pglab.algos.batched import BatchedReinforce  # noqa: E402
 from pglab.algos.reinforce import ReinforceConfig  # noqa: E402
+from pglab.algos.reinforce.batched import BatchedReinforce  # noqa: E402
 
 CONFIG = ReinforceConfig(episodes=50_000, test_episodes=0)
 

@@ -57,7 +57,7 @@ import numpy as np
 import pandas as pd
 import torch
 
-from pglab.algos.ddpg import DDPGConfig, SB3DDPGConfig, SVG0Config, cosine_bandit, steps_to_threshold
+from pglab.algos.ddpg import DDPGConfig, SB3DDPGConfig, SVG0Config
 from pglab.algos.naf import NAFConfig, NAFNetwork, greedy_action_check
 from pglab.algos.trpo import (
     GaussianPolicy,
@@ -67,6 +67,7 @@ from pglab.algos.trpo import (
     bandit_exact_gradient,
     bandit_gradient_samples,
 )
+from pglab.analysis.continuous_control_003 import cosine_bandit, steps_to_threshold
 from pglab.claims import Claims
 from pglab.plots import bar_chart, learning_curve, line_plot, save, use_style
 from pglab.sweep import run_sweep

@@ -25,7 +25,7 @@
 #
 # **What is reconstructed.** The deck has no trace definitions, step sizes, λ grid, discount, run counts or
 # numbers on its figures (its figures did not survive). The traces used here
-# (`pglab.algos.offpolicy`, equations in its docstring: `e = φ + γλρ' e`, `F = i + γλρ' F`,
+# (`pglab.algos.offpolicy.tabular`, equations in its docstring: `e = φ + γλρ' e`, `F = i + γλρ' F`,
 # `ψ = F ∇ln π + γλρ' ψ`) are a reconstruction that makes λ = 0 exactly Off-PAC and λ = 1 exactly the
 # gradient of the excursion objective J_b = Σ_s d_b(s) v(s); the step sizes are ones that worked in the
 # reference notes (§3.7) and are not the paper's. Off-PAC here is Degris et al.'s algorithm with a GTD(λ)
@@ -73,7 +73,7 @@ import pandas as pd
 from IPython.display import display
 
 from pglab.algos.offpolicy import GACConfig, OffPACConfig, QLearningConfig
-from pglab.algos.offpolicy_control import figure5_configs, figure6_configs
+from pglab.algos.offpolicy.control import figure5_configs, figure6_configs
 from pglab.analysis.gac_offpolicy_000 import (
     ABSORBED,
     Panel,
@@ -317,7 +317,7 @@ display(imani_table.round(4))
 # actions uniformly at random and rarely reaches the goal within its 5000-step cap. The *target* policy is
 # evaluated with learning frozen (5 episodes sampled from π, capped at 1000 steps; a failure counts as 1000).
 # Off-PAC (λ = 0) against GAC(λ = 0.5) and GAC(λ = 0.9), each with the step sizes of the short sweep
-# documented in `pglab.algos.offpolicy_control` (a reconstruction: the deck gives none). The deck evaluates
+# documented in `pglab.algos.offpolicy.control` (a reconstruction: the deck gives none). The deck evaluates
 # every 100 behaviour episodes; at default scale this notebook trains 100 episodes and evaluates every 10
 # (the paper budget is 1000 episodes, every 100).
 
@@ -352,7 +352,7 @@ display(mc_table.round(3))
 # Pendulum-v1 (gymnasium dynamics), tile-coded (angle, angular velocity), linear Gaussian target policy
 # (μ = θ_μ·φ, σ = exp(θ_σ·φ)), uniform behaviour torques on [−2, 2] (ρ = 4 N(a; μ, σ²)), 200-step
 # episodes, γ = 0.9. Off-PAC (λ = 0) against GAC(λ = 0.5), with the step sizes documented in
-# `pglab.algos.offpolicy_control` (reconstruction; GAC(0.9) and γ = 0.99 did not learn there). The deck
+# `pglab.algos.offpolicy.control` (reconstruction; GAC(0.9) and γ = 0.99 did not learn there). The deck
 # gives no numbers: the target policy's return per 200-step episode starts near −1150 (θ = 0) and a
 # policy that swings the pendulum up and holds it scores roughly −150 to −250.
 
@@ -586,7 +586,7 @@ claims
 # %% [markdown]
 # ## Discussion
 # **Reproduced, with a reconstructed algorithm.** Every claim of the deck that can be checked on the two
-# tabular examples holds for the GAC(λ) reconstruction in `pglab.algos.offpolicy`. The exact harness shows
+# tabular examples holds for the GAC(λ) reconstruction in `pglab.algos.offpolicy.tabular`. The exact harness shows
 # why: at λ = 1 the expected GAC update equals ∇J_b for any critic (to 1e-8 against finite differences),
 # so its fixed point on the corridor is argmax J_b = 0.5917, the "≈ 0.6" of the deck. This is the optimum
 # of the *excursion* objective (cells weighted by the behaviour's visits ½, ⅓, ⅙), not of v(S0), whose
@@ -617,7 +617,7 @@ claims
 # the emphasis term at work, since Degris' λ alone does not fix it.
 #
 # **Mountain Car and Pendulum** use the step sizes of the short sweeps documented in
-# `pglab.algos.offpolicy_control` and a reduced budget at default scale (100 Mountain Car episodes instead of
+# `pglab.algos.offpolicy.control` and a reduced budget at default scale (100 Mountain Car episodes instead of
 # 1000). Uniform-random behaviour reached the goal within 5000 steps in 6.5% of its episodes (reference:
 # 6.4 per 100). From that data Off-PAC and GAC(0.5) learned target policies that reach the goal in about
 # 100–110 steps, but GAC(0.9) did not: after a first dip its target policy never reached the goal within the

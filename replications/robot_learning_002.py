@@ -22,7 +22,7 @@
 # The policy is the lab's: a Gaussian `N(μ(s), 5)` (fixed variance 5, std √5 ≈ 2.24) whose mean is a 4-64-1
 # ReLU MLP with N(0, 1) weights, Adam (lr 5e-3), γ = 0.98, one update per episode on the per-step mean loss
 # (`pglab.algos.reinforce.seed_002_variants`). All 5 variants × all seeds train together in pglab's batched
-# engine (`pglab.algos.batched`), which runs exactly the single-run algorithm (checked below). The same runs
+# engine (`pglab.algos.reinforce.batched`), which runs exactly the single-run algorithm (checked below). The same runs
 # are read from the results store by `replications/ppo_vs_sac_002.py` (same configs, same seeds).
 
 # %% tags=["parameters"]
@@ -46,9 +46,9 @@ import pandas as pd
 import torch
 
 from pglab.algos.reinforce import seed_002_variants
+from pglab.analysis.ppo_vs_sac_002 import REINFORCE_FAMILY, projected_env_steps, run_summary
 from pglab.claims import Claims
 from pglab.plots import bar_chart, learning_curve, scatter_ellipses
-from pglab.analysis.ppo_vs_sac_002 import REINFORCE_FAMILY, projected_env_steps, run_summary
 from pglab.sweep import run_sweep
 
 torch.set_num_threads(1)
@@ -171,7 +171,7 @@ claims = Claims(NOTEBOOK)
 b = best_avg
 claims.check(
     "batched_equals_single",
-    source="pglab.algos.batched",
+    source="pglab.algos.reinforce.batched",
     min_scale="smoke",
     statement=f"the batched engine reproduces the single-run algorithm (episode returns, {CHECK_EPISODES} episodes, seed 0)",
     expected="0 differing episodes in every variant",

@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 import torch
 
-from pglab.algos import reinforce
 from pglab.algos.reinforce import ReinforceConfig
+from pglab.algos.reinforce import single as reinforce
 from pglab.analysis.lab01_reinforce_cartpole import (
     ScoreSamples,
     best_constant_baseline,

@@ -8,9 +8,10 @@ import numpy as np
 import pytest
 import torch
 
-import pglab.algos.batched as batched
+import pglab.algos.reinforce.batched as batched
 import pglab.policies
-from pglab.algos.batched import (
+from pglab.algos.reinforce import ReinforceConfig
+from pglab.algos.reinforce.batched import (
     BatchedReinforce,
     adam_step,
     adam_tables,
@@ -19,7 +20,6 @@ from pglab.algos.batched import (
     run_batched,
     supports,
 )
-from pglab.algos.reinforce import ReinforceConfig
 from pglab.envs.cartpole import BatchedContinuousCartPole
 
 torch.set_num_threads(1)
@@ -220,7 +220,7 @@ def test_bad_batches_raise_clear_errors():
     with pytest.raises(ValueError, match="compute_dtype must be float32 or float64"):
         BatchedReinforce([(BASE, 1)], compute_dtype=np.float16)
     with pytest.raises(TypeError, match="takes \\(ReinforceConfig, seed\\) pairs"):
-        run_batched([("config", 1)])
+        ReinforceConfig.run_group([("config", 1)])
     with pytest.raises(ValueError, match="seeds must be non-negative ints, got -2"):
         run_batched([(BASE, -2)])
     with pytest.raises(RuntimeError, match="training has not finished"):

@@ -11,20 +11,18 @@ import pytest
 import torch
 from torch import nn
 
+from pglab.algos.common.off_policy import ActionScaler
+from pglab.algos.common.replay import Batch, ReplayBuffer
 from pglab.algos.ddpg import (
-    ActionScaler,
-    Batch,
     DDPGAgent,
     DDPGConfig,
     DeterministicActor,
     GaussianActor,
-    ReplayBuffer,
     SVG0Config,
-    cosine_bandit,
     dpg_objective,
-    steps_to_threshold,
     svg0_objective,
 )
+from pglab.analysis.continuous_control_003 import cosine_bandit, steps_to_threshold
 
 TINY = dict(
     total_timesteps=400,
@@ -330,7 +328,11 @@ def test_run_is_deterministic_and_follows_the_protocol(config_class):
         ({"batch_size": 0}, ValueError, r"DDPGConfig.batch_size must be an int >= 1, got 0"),
         ({"total_timesteps": 10.0}, TypeError, r"DDPGConfig.total_timesteps must be an int"),
         ({"action_noise_std": -0.1}, ValueError, r"DDPGConfig.action_noise_std"),
-        ({"env_id": "CartPole-v1"}, ValueError, r"DDPGConfig: the action space must be a 1-D Box"),
+        (
+            {"env_id": "CartPole-v1"},
+            ValueError,
+            r"DDPGConfig\.env_id='CartPole-v1': the action space must be a 1-D Box",
+        ),
     ],
 )
 def test_config_validation(kwargs, error, match):

@@ -10,7 +10,7 @@ import pandas as pd
 import pytest
 import torch
 
-from pglab.algos.ddpg import Batch
+from pglab.algos.common.replay import Batch
 from pglab.algos.naf import NAFAgent, NAFConfig, NAFNetwork, greedy_action_check
 
 TINY = dict(
@@ -138,5 +138,5 @@ def test_run_is_deterministic():
 def test_config_validation():
     with pytest.raises(ValueError, match=r"NAFConfig.learning_rate must be in \(0.0, inf\), got -1"):
         NAFConfig(learning_rate=-1)
-    with pytest.raises(ValueError, match="NAFConfig: the action space must be a 1-D Box"):
+    with pytest.raises(ValueError, match="NAFConfig\\.env_id='MountainCar-v0': the action space must be a 1-D Box"):
         NAFConfig(env_id="MountainCar-v0")

@@ -14,7 +14,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from pglab.algos.offpolicy_control import (
+from pglab.algos.offpolicy.control import (
     MountainCarOffPolicyConfig,
     PendulumOffPolicyConfig,
     figure5_configs,
@@ -73,7 +73,7 @@ def test_pendulum_features_wrap_the_angle():
 
 
 def test_feature_map_rejects_a_coder_with_bias():
-    from pglab.algos.offpolicy_control import TileFeatureMap
+    from pglab.algos.offpolicy.control import TileFeatureMap
 
     with pytest.raises(ValueError, match="bias=False"):
         TileFeatureMap(pendulum_coder(bias=True), pendulum_state)

@@ -11,6 +11,7 @@ import torch
 from stable_baselines3 import PPO
 from stable_baselines3.common.buffers import RolloutBuffer
 
+from pglab.algos.common.gae import compute_gae
 from pglab.algos.ppo import (
     ActorCritic,
     Adam,
@@ -20,7 +21,6 @@ from pglab.algos.ppo import (
     clip_grad_norm,
     clipped_surrogate,
     collect_rollout,
-    compute_gae,
     orthogonal,
     ppo_loss_and_grad,
     ppo_update,
@@ -28,19 +28,6 @@ from pglab.algos.ppo import (
 
 torch.set_num_threads(1)
 CONTINUOUS_CARTPOLE = "pglab/ContinuousCartPole-v0"
-
-
-def continuous_cartpole_available() -> bool:
-    try:
-        gym.make(CONTINUOUS_CARTPOLE).close()
-    except Exception:  # the env module is written in parallel; skip its tests until it lands
-        return False
-    return True
-
-
-needs_continuous_cartpole = pytest.mark.skipif(
-    not continuous_cartpole_available(), reason=f"{CONTINUOUS_CARTPOLE} is not available yet"
-)
 
 
 # ---------------------------------------------------------------------------------------------------------
@@ -55,7 +42,9 @@ def test_gae_by_hand_with_truncation_and_termination():
     next_values = np.array([[0.4], [0.3], [0.9], [0.2], [123.0]])  # 123 must be ignored (terminated)
     terminated = np.array([[0], [0], [0], [0], [1]], bool)
     truncated = np.array([[0], [0], [1], [0], [0]], bool)
-    adv, ret = compute_gae(rewards, values, next_values, terminated, truncated, gamma=0.9, gae_lambda=0.8)
+    adv, ret = compute_gae(
+        rewards, values, next_values, terminated, terminated | truncated, gamma=0.9, gae_lambda=0.8
+    )
     # δ0 = 1 + .9·.4 - .5 = .86; δ1 = 1 + .9·.3 - .4 = .87; δ2 = 1 + .9·.9 - .3 = 1.51; δ3 = 1 + .9·.2 - .6 = .58;
     # δ4 = 1 - .2 = .8.  A4 = .8; A3 = .58 + .72·.8 = 1.156; A2 = 1.51 (chain cut by the time limit);
     # A1 = .87 + .72·1.51 = 1.9572; A0 = .86 + .72·1.9572 = 2.269184.
@@ -91,7 +80,7 @@ def test_gae_matches_sb3_rollout_buffer():
     next_values = np.concatenate([values[1:], last_values[None]])
     next_values = np.where(truncated, final_values, next_values)
     next_values = np.where(terminated, 99.0, next_values).astype(np.float32)  # ignored
-    adv, ret = compute_gae(rewards, values, next_values, terminated, truncated, gamma, lam)
+    adv, ret = compute_gae(rewards, values, next_values, terminated, terminated | truncated, gamma, lam)
 
     space = gym.spaces.Box(-1, 1, (1,), np.float32)
     buffer = RolloutBuffer(T, space, space, device="cpu", gae_lambda=lam, gamma=gamma, n_envs=n)
@@ -422,7 +411,6 @@ def test_learns_cartpole():
     assert last > 3 * first and last > 100, (first, last)
 
 
-@needs_continuous_cartpole
 def test_runs_with_an_unbounded_action_space():
     cfg = PPOConfig(
         env_kwargs=(("action_bound", None),), n_steps=64, batch_size=32, total_timesteps=128, test_episodes=2
@@ -444,17 +432,21 @@ def test_runs_with_an_unbounded_action_space():
         ("total_timesteps", True, TypeError),
         ("hidden_sizes", (64, 0), ValueError),
         ("env_kwargs", {"max_episode_steps": 5}, TypeError),
-        ("env_id", "NoSuchEnv-v0", gym.error.Error),
+        ("env_id", "NoSuchEnv-v0", ValueError),
+        ("env_id", 7, TypeError),
     ],
 )
 def test_config_validation(field, value, error):
-    with pytest.raises(error, match=field if error is not gym.error.Error else "NoSuchEnv"):
+    with pytest.raises(error, match=f"^PPOConfig.{field}"):
         PPOConfig(**{**SMALL, field: value})
 
 
-def test_rejects_unsupported_spaces():
-    with pytest.raises(ValueError, match="observation space must be a 1-D Box"):
-        PPOConfig(env_id="FrozenLake-v1")
+@pytest.mark.parametrize("env_id", ["FrozenLake-v1", "Blackjack-v1"])
+def test_rejects_unsupported_spaces(env_id):
+    with pytest.raises(
+        ValueError, match=rf"^PPOConfig\.env_id='{env_id}': the observation space must be a 1-D Box"
+    ):
+        PPOConfig(env_id=env_id)
 
 
 # ---------------------------------------------------------------------------------------------------------
@@ -465,9 +457,7 @@ T_975_DF4 = 2.7764451051977987  # Student t 97.5% quantile, 4 degrees of freedom
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize(
-    "env_id", ["CartPole-v1", pytest.param(CONTINUOUS_CARTPOLE, marks=needs_continuous_cartpole)]
-)
+@pytest.mark.parametrize("env_id", ["CartPole-v1", CONTINUOUS_CARTPOLE])
 def test_final_returns_agree_with_sb3(env_id):
     """The 95% interval of the difference of mean test returns (5 seeds each) contains 0.
 

@@ -82,9 +82,9 @@ def test_code_hash_follows_imports_not_the_whole_library():
 
     names = {
         p.relative_to(p.parents[1]).as_posix() if p.parent.name != "pglab" else p.name
-        for p in dependency_files(["pglab.algos.offpolicy"])
+        for p in dependency_files(["pglab.algos.offpolicy.tabular"])
     }
-    assert {"offpolicy.py", "mdp.py", "results.py", "seeding.py", "cartpole.py", "corridor.py"} <= {
+    assert {"tabular.py", "mdp.py", "results.py", "seeding.py", "cartpole.py", "corridor.py"} <= {
         n.split("/")[-1] for n in names
     }
     assert not {"plots.py", "report.py", "ppo.py", "reinforce.py", "trpo.py"} & {

@@ -13,7 +13,8 @@ import torch
 from torch.func import functional_call
 from torch.nn.utils import parameters_to_vector
 
-from pglab.algos.ddpg import QNetwork
+from pglab.algos.common.gae import compute_gae
+from pglab.algos.common.torch_nets import QNetwork
 from pglab.algos.trpo import (
     GaussianPolicy,
     QPropConfig,
@@ -23,7 +24,6 @@ from pglab.algos.trpo import (
     bandit_gradient_samples,
     conjugate_gradient,
     fisher_vector_product,
-    gae,
     mean_kl,
     policy_surrogates,
     qprop_eta,
@@ -151,7 +151,7 @@ def test_gae_matches_a_hand_computation():
     v_next = np.array([1.0, 1.5, 7.0, 2.5, 4.0])  # step 2 is truncated (V of its real final state is 7.0)
     terminated = np.array([0.0, 0.0, 0.0, 1.0, 0.0])  # step 3 ends its episode by termination
     end = np.array([0.0, 0.0, 1.0, 1.0, 0.0])  # the rollout stops after step 4 mid-episode
-    adv, ret = gae(r, v, v_next, terminated, end, gamma, lam)
+    adv, ret = compute_gae(r, v, v_next, terminated, end, gamma, lam)
     d = [
         1.0 + 0.9 * 1.0 - 0.5,
         2.0 + 0.9 * 1.5 - 1.0,
@@ -167,7 +167,7 @@ def test_gae_matches_a_hand_computation():
     np.testing.assert_allclose(adv, [a0, a1, a2, a3, a4], rtol=1e-12)
     np.testing.assert_allclose(ret, np.array([a0, a1, a2, a3, a4]) + v, rtol=1e-12)
     # lambda = 1, no bootstrapping inside an episode: advantages are discounted returns-to-go minus V
-    adv1, _ = gae(
+    adv1, _ = compute_gae(
         r[:4], v[:4], np.append(v[1:4], 0.0), np.array([0, 0, 0, 1.0]), np.array([0, 0, 0, 1.0]), gamma, 1.0
     )
     returns_to_go = [sum(gamma**k * r[t + k] for k in range(4 - t)) for t in range(4)]
@@ -316,7 +316,7 @@ def test_run_is_deterministic():
             TRPOConfig,
             {"env_id": "CartPole-v1"},
             ValueError,
-            r"TRPOConfig: the action space must be a 1-D Box",
+            r"TRPOConfig\.env_id='CartPole-v1': the action space must be a 1-D Box",
         ),
         (
             QPropConfig,

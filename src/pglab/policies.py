@@ -3,7 +3,7 @@
 Linear numpy policies (top of this file): a softmax with action-specific weights on state features and a
 Gaussian with linear mean and log-standard-deviation. They are batched over any leading axes (e.g. runs),
 so one object serves the exact finite-MDP tools (:mod:`pglab.mdp`) and the vectorised online learners
-(:mod:`pglab.algos.offpolicy`). Parameters are arrays of shape ``(..., *policy.param_shape)``.
+(:mod:`pglab.algos.offpolicy.tabular`). Parameters are arrays of shape ``(..., *policy.param_shape)``.
 """
 
 from __future__ import annotations
@@ -121,7 +121,7 @@ class LinearGaussianPolicy:
 # Torch MLP policies and value functions (REINFORCE, one-step actor-critic)
 # --------------------------------------------------------------------------------------------------
 # Weights are drawn from a numpy Generator (not torch's global RNG), so that the batched numpy engine
-# (pglab.algos.batched) can draw exactly the same initial parameters for every run.
+# (pglab.algos.reinforce.batched) can draw exactly the same initial parameters for every run.
 
 import torch  # noqa: E402  (torch is needed only by this section)
 from torch import nn  # noqa: E402

@@ -109,3 +109,16 @@ def check_env_kwargs(owner: str, env_kwargs) -> None:
         raise TypeError(
             f"{owner}.env_kwargs values must be JSON-serialisable, got {env_kwargs!r}: {err}"
         ) from None
+
+
+def check_env_id(owner: str, name: str, value) -> str:
+    """``value``, if it is the id of a registered gymnasium env (pglab's own register on ``import pglab``)."""
+    import gymnasium as gym
+
+    if not isinstance(value, str) or not value:
+        raise TypeError(f"{owner}.{name} must be a non-empty gymnasium env id string, got {value!r}")
+    if value not in gym.registry:
+        raise ValueError(
+            f"{owner}.{name} must be a registered gymnasium env id, e.g. 'CartPole-v1', got {value!r}"
+        )
+    return value

@@ -28,14 +28,8 @@ import torch
 import torch.nn.functional as F
 from tqdm.auto import tqdm
 
-from pglab.algos.reinforce import (
-    env_action,
-    evaluate,
-    make_policy,
-    obs_dim,
-    run_generators,
-    summarize_tests,
-)
+from pglab.algos.common.episodic import env_action, make_policy, obs_dim, run_generators
+from pglab.algos.common.evaluation import run_tests
 from pglab.policies import INIT_SCHEMES, GaussianMLPPolicy, ValueMLP
 from pglab.results import RunResult, episodes_frame
 from pglab.seeding import seed_everything
@@ -151,8 +145,9 @@ class ActorCriticConfig:
         env.close()
         train_wall = time.perf_counter() - start
 
-        test_returns, test_lengths = evaluate(policy, self.env_id, seed, self.test_episodes)
-        scalars, test_table = summarize_tests(test_returns, test_lengths)
+        scalars, test_table = run_tests(
+            lambda o: env_action(env, policy.act_deterministic(o)), self.env_id, (), seed, self.test_episodes
+        )
         scalars.update(train_wall_s=train_wall, test_wall_s=time.perf_counter() - start - train_wall)
         if isinstance(policy, GaussianMLPPolicy):
             scalars["final_sigma"] = float(policy.std()[0].detach())

@@ -19,259 +19,32 @@ Inside the agent actions live in [-1, 1]^d (SB3's scaled actions): exploration n
 the env receives low + (a + 1) (high - low) / 2. A time-limit truncation bootstraps (SB3's
 ``handle_timeout_termination``); only ``terminated`` zeroes the target.
 
-This module also holds the off-policy training loop and the small torch pieces that :mod:`pglab.algos.naf` and
-:mod:`pglab.algos.trpo` share (MLP, Polyak update, replay buffer, deterministic evaluation).
+The training loop, replay buffer and evaluation protocol are :mod:`pglab.algos.common.off_policy`'s (shared with
+NAF); ``SB3DDPGConfig`` runs Stable-Baselines3's ``DDPG`` under the same protocol, as the external reference.
 """
 
 from __future__ import annotations
 
-import copy
-import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import ClassVar
 
-import gymnasium as gym
 import numpy as np
-import pandas as pd
 import torch
 import torch.nn.functional as F
-from gymnasium import spaces
 from torch import nn
 
-import pglab  # noqa: F401  (registers the pglab environments)
-from pglab.algos.ppo import make_env
-from pglab.results import RunResult, episodes_frame
-from pglab.seeding import eval_seed, seed_everything
-from pglab.validation import check_env_kwargs, check_int, check_real, check_widths
-
-# ---------------------------------------------------------------------------------------------------------
-# Shared torch pieces
-
-
-def mlp(
-    sizes: tuple[int, ...], activation: type[nn.Module] = nn.ReLU, output: nn.Module | None = None
-) -> nn.Sequential:
-    """Linear layers of widths ``sizes`` with ``activation`` between them and an optional output module
-    (SB3's ``create_mlp``: torch's default Linear init)."""
-    layers: list[nn.Module] = []
-    for k, (n_in, n_out) in enumerate(zip(sizes[:-1], sizes[1:], strict=True)):
-        if k:
-            layers.append(activation())
-        layers.append(nn.Linear(n_in, n_out))
-    if output is not None:
-        layers.append(output)
-    return nn.Sequential(*layers)
-
-
-@torch.no_grad()
-def polyak_update(params, target_params, tau: float) -> None:
-    """target <- (1 - tau) target + tau source, in place (the arithmetic of SB3's ``polyak_update``)."""
-    targets = [p.data for p in target_params]
-    torch._foreach_mul_(targets, 1.0 - tau)
-    torch._foreach_add_(targets, [p.data for p in params], alpha=tau)
-
-
-def adam(params, lr: float) -> torch.optim.Adam:
-    """torch's Adam with its defaults (as SB3 builds it), using the multi-tensor kernels (fewer ops on CPU)."""
-    return torch.optim.Adam(params, lr=lr, foreach=True)
-
-
-def hard_copy(module: nn.Module) -> nn.Module:
-    """A frozen copy of ``module`` to serve as its target network."""
-    target = copy.deepcopy(module)
-    target.requires_grad_(False)
-    return target
-
-
-@dataclass
-class Batch:
-    """A minibatch of transitions as float32 tensors of shape (B, ·); reward and terminated are (B, 1)."""
-
-    obs: torch.Tensor
-    action: torch.Tensor
-    reward: torch.Tensor
-    next_obs: torch.Tensor
-    terminated: torch.Tensor
-
-
-class ReplayBuffer:
-    """A ring buffer of (s, a, r, s', terminated); ``sample`` draws indices uniformly with replacement."""
-
-    def __init__(self, capacity: int, obs_dim: int, act_dim: int) -> None:
-        self.capacity, self.size, self.pos = capacity, 0, 0
-        self.obs = np.zeros((capacity, obs_dim), np.float32)
-        self.next_obs = np.zeros((capacity, obs_dim), np.float32)
-        self.action = np.zeros((capacity, act_dim), np.float32)
-        self.reward = np.zeros((capacity, 1), np.float32)
-        self.terminated = np.zeros((capacity, 1), np.float32)
-
-    def add(self, obs, action, reward: float, next_obs, terminated: bool) -> None:
-        i = self.pos
-        self.obs[i], self.action[i], self.reward[i] = obs, action, reward
-        self.next_obs[i], self.terminated[i] = next_obs, float(terminated)
-        self.pos = (i + 1) % self.capacity
-        self.size = min(self.size + 1, self.capacity)
-
-    def sample(self, batch_size: int, rng: np.random.Generator) -> Batch:
-        idx = rng.integers(0, self.size, size=batch_size)
-        return Batch(
-            *(
-                torch.from_numpy(a[idx])
-                for a in (self.obs, self.action, self.reward, self.next_obs, self.terminated)
-            )
-        )
-
-
-def obs_tensor(obs) -> torch.Tensor:
-    return torch.as_tensor(np.asarray(obs, dtype=np.float32))
-
-
-def evaluate(
-    act: Callable[[np.ndarray], np.ndarray], env: gym.Env, seed: int, episodes: int
-) -> tuple[list, list]:
-    """Returns and lengths of ``episodes`` episodes of the deterministic policy ``act`` (obs -> env action);
-    episode k starts from ``reset(seed=eval_seed(seed, k))``, so every method of a run sees the same starts."""
-    returns, lengths = [], []
-    for k in range(episodes):
-        obs, _ = env.reset(seed=eval_seed(seed, k))
-        total, length, done = 0.0, 0, False
-        while not done:
-            obs, reward, terminated, truncated, _ = env.step(act(obs))
-            total, length, done = total + float(reward), length + 1, terminated or truncated
-        returns.append(total)
-        lengths.append(length)
-    return returns, lengths
-
-
-def check_box_env(owner: str, env: gym.Env) -> None:
-    """The off-policy and TRPO learners need a 1-D Box observation and a bounded 1-D Box action space."""
-    obs, act = env.observation_space, env.action_space
-    if not (isinstance(obs, spaces.Box) and len(obs.shape) == 1):
-        raise ValueError(f"{owner}: the observation space must be a 1-D Box, got {obs}")
-    if not (isinstance(act, spaces.Box) and len(act.shape) == 1):
-        raise ValueError(f"{owner}: the action space must be a 1-D Box (continuous actions), got {act}")
-    if not (np.isfinite(act.low).all() and np.isfinite(act.high).all()):
-        raise ValueError(f"{owner}: the action space must have finite bounds, got {act}")
-
-
-def eval_frame(rows: list[dict]) -> pd.DataFrame:
-    return pd.DataFrame(rows, columns=["env_steps", "eval_return", "eval_std", "wall_s"])
-
-
-def run_summary(eval_rows: list[dict], train_wall_s: float, env_steps: int) -> dict[str, float]:
-    """Scalars every learner reports: the last evaluation, the best one, and the time per env step."""
-    table = eval_frame(eval_rows)
-    return {
-        "final_eval_return": float(table["eval_return"].iloc[-1]),
-        "best_eval_return": float(table["eval_return"].max()),
-        "train_wall_s": train_wall_s,
-        "env_steps": float(env_steps),
-        "s_per_env_step": train_wall_s / env_steps,
-    }
-
-
-def steps_to_threshold(eval_table: pd.DataFrame, threshold: float) -> pd.DataFrame:
-    """Per run (``variant``, ``seed``): the first evaluated env step whose ``eval_return`` >= ``threshold``.
-
-    Columns: variant, seed, steps (NaN if never reached), budget (the run's last evaluated env step), reached,
-    steps_or_budget (steps, or the budget for runs that never reached it: a lower bound, censored).
-    """
-    rows = []
-    for (variant, seed), run in eval_table.groupby(["variant", "seed"], sort=False):
-        run = run.sort_values("env_steps")
-        hits = run.loc[run["eval_return"] >= threshold, "env_steps"]
-        budget = float(run["env_steps"].max())
-        steps = float(hits.iloc[0]) if len(hits) else math.nan
-        rows.append(
-            {
-                "variant": variant,
-                "seed": seed,
-                "steps": steps,
-                "budget": budget,
-                "reached": bool(len(hits)),
-                "steps_or_budget": steps if len(hits) else budget,
-            }
-        )
-    return pd.DataFrame(rows)
-
+from pglab.algos.common.env import make_env
+from pglab.algos.common.evaluation import eval_frame, eval_row, evaluate, summarize_evals
+from pglab.algos.common.off_policy import OffPolicyConfig
+from pglab.algos.common.replay import Batch
+from pglab.algos.common.torch_nets import QNetwork, adam, hard_copy, mlp, obs_tensor, polyak_update
+from pglab.results import RunResult
+from pglab.seeding import seed_everything
 
 # ---------------------------------------------------------------------------------------------------------
 # Configs
-
-
-@dataclass(frozen=True)
-class OffPolicyConfig:
-    """Fields and protocol shared by DDPG, SVG(0) and NAF. Defaults: rl-baselines3-zoo's DDPG/TD3 Pendulum-v1
-    hyperparameters (reference continuous_control.md §2.1), else Stable-Baselines3 defaults."""
-
-    env_id: str = "Pendulum-v1"
-    """Gymnasium id (1-D Box observations, bounded 1-D Box actions)."""
-    env_kwargs: tuple = ()
-    """Keyword arguments for ``gym.make`` as (name, value) pairs."""
-    total_timesteps: int = 20_000
-    """Training budget in env steps (zoo Pendulum-v1: 20k)."""
-    learning_starts: int = 10_000
-    """Env steps of uniform random actions before the first gradient step (zoo Pendulum-v1: 10k)."""
-    buffer_size: int = 200_000
-    """Replay buffer capacity (zoo Pendulum-v1: 2e5)."""
-    batch_size: int = 256
-    """Minibatch size (SB3 default)."""
-    gamma: float = 0.98
-    """Discount factor (zoo Pendulum-v1: 0.98)."""
-    tau: float = 0.005
-    """Polyak coefficient of the target networks (SB3 default)."""
-    learning_rate: float = 1e-3
-    """Adam step size of every network (zoo Pendulum-v1 and SB3 DDPG default: 1e-3)."""
-    hidden_sizes: tuple = (400, 300)
-    """Hidden widths of the actor and of the critic, ReLU (zoo Pendulum-v1: [400, 300])."""
-    action_noise_std: float = 0.1
-    """Std of the Gaussian exploration noise added to the scaled action in [-1, 1] (zoo Pendulum-v1: 0.1)."""
-    train_freq: int = 1
-    """Env steps between training phases (SB3 default)."""
-    gradient_steps: int = 1
-    """Gradient steps per training phase (SB3 default)."""
-    eval_every: int = 1_000
-    """Env steps between deterministic evaluations (pglab protocol; one more before training)."""
-    eval_episodes: int = 10
-    """Episodes per evaluation, on a separate env with seeds ``eval_seed(seed, k)`` (pglab protocol)."""
-
-    label: ClassVar[str] = "off-policy"
-
-    def __post_init__(self) -> None:
-        owner = type(self).__name__
-        if not isinstance(self.env_id, str) or not self.env_id:
-            raise TypeError(f"{owner}.env_id must be a non-empty gymnasium id string, got {self.env_id!r}")
-        check_env_kwargs(owner, self.env_kwargs)
-        for name, low in [
-            ("total_timesteps", 1),
-            ("learning_starts", 0),
-            ("buffer_size", 1),
-            ("batch_size", 1),
-            ("train_freq", 1),
-            ("gradient_steps", 1),
-            ("eval_every", 1),
-            ("eval_episodes", 1),
-        ]:
-            check_int(owner, name, getattr(self, name), low)
-        check_real(owner, "gamma", self.gamma, 0.0, 1.0)
-        check_real(owner, "tau", self.tau, 0.0, 1.0, low_open=True)
-        check_real(owner, "learning_rate", self.learning_rate, 0.0, low_open=True)
-        check_real(owner, "action_noise_std", self.action_noise_std, 0.0)
-        check_widths(owner, "hidden_sizes", self.hidden_sizes)
-        env = make_env(self.env_id, self.env_kwargs)
-        try:
-            check_box_env(owner, env)
-        finally:
-            env.close()
-
-    def make_agent(self, obs_dim: int, act_dim: int):
-        raise NotImplementedError
-
-    def run(self, seed: int, progress: bool = False) -> RunResult:
-        """Train one run from scratch with ``seed``; see :func:`train_off_policy`."""
-        return train_off_policy(self, seed, progress)
 
 
 @dataclass(frozen=True)
@@ -310,17 +83,6 @@ class SB3DDPGConfig(DDPGConfig):
 
 # ---------------------------------------------------------------------------------------------------------
 # Networks
-
-
-class QNetwork(nn.Module):
-    """Q_w(s, a): a ReLU MLP on the concatenation [s, a] (SB3's ``ContinuousCritic`` with one critic)."""
-
-    def __init__(self, obs_dim: int, act_dim: int, hidden_sizes: tuple[int, ...]) -> None:
-        super().__init__()
-        self.q = mlp((obs_dim + act_dim, *hidden_sizes, 1))
-
-    def forward(self, obs: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
-        return self.q(torch.cat([obs, action], dim=-1))
 
 
 class DeterministicActor(nn.Module):
@@ -450,112 +212,18 @@ class SVG0Agent(DDPGAgent):
 
 
 # ---------------------------------------------------------------------------------------------------------
-# Training loop (shared by DDPG, SVG(0) and NAF)
-
-
-class ActionScaler:
-    """Maps scaled actions in [-1, 1]^d to the env's Box and back (SB3's scale_action / unscale_action)."""
-
-    def __init__(self, space: spaces.Box) -> None:
-        self.low, self.high = space.low.astype(np.float64), space.high.astype(np.float64)
-
-    def to_env(self, scaled: np.ndarray) -> np.ndarray:
-        return (self.low + 0.5 * (np.asarray(scaled, np.float64) + 1.0) * (self.high - self.low)).astype(
-            np.float32
-        )
-
-
-def train_off_policy(cfg: OffPolicyConfig, seed: int, progress: bool = False) -> RunResult:
-    """Train ``cfg.make_agent(...)`` for ``cfg.total_timesteps`` env steps, evaluating every ``cfg.eval_every``.
-
-    SB3's schedule: steps 0 .. learning_starts - 1 take uniform random actions; after env step t (counting from 1)
-    with t > learning_starts and t % train_freq == 0 the agent does ``gradient_steps`` updates.
-    RNG streams: the numpy Generator of ``seed_everything(seed)`` draws warm-up actions, exploration noise and
-    replay indices, in that order of use; torch's global generator (seeded too) draws initial weights and
-    SVG(0)'s reparameterisation noise.
-    """
-    rng = seed_everything(seed)
-    env, eval_env = make_env(cfg.env_id, cfg.env_kwargs), make_env(cfg.env_id, cfg.env_kwargs)
-    obs_dim, act_dim = env.observation_space.shape[0], env.action_space.shape[0]
-    scaler = ActionScaler(env.action_space)
-    agent = cfg.make_agent(obs_dim, act_dim)
-    buffer = ReplayBuffer(cfg.buffer_size, obs_dim, act_dim)
-
-    def greedy_env_action(o: np.ndarray) -> np.ndarray:
-        return scaler.to_env(agent.greedy(o))
-
-    log: dict[str, list] = {"return": [], "length": [], "wall_s": []}
-    eval_rows: list[dict] = []
-    start = time.perf_counter()
-
-    def evaluate_now(t: int) -> None:
-        returns, _ = evaluate(greedy_env_action, eval_env, seed, cfg.eval_episodes)
-        eval_rows.append(
-            {
-                "env_steps": t,
-                "eval_return": float(np.mean(returns)),
-                "eval_std": float(np.std(returns)),
-                "wall_s": time.perf_counter() - start,
-            }
-        )
-
-    evaluate_now(0)
-    obs, _ = env.reset(seed=seed)
-    episode_return, episode_length = 0.0, 0
-    steps = range(cfg.total_timesteps)
-    if progress:
-        from tqdm.auto import tqdm
-
-        steps = tqdm(steps, desc=f"{cfg.label} seed {seed}", unit="step")
-    for t in steps:
-        if t < cfg.learning_starts:
-            action = rng.uniform(-1.0, 1.0, act_dim).astype(np.float32)
-        else:
-            action = agent.explore(obs, rng)
-        next_obs, reward, terminated, truncated, _ = env.step(scaler.to_env(action))
-        buffer.add(obs, action, reward, next_obs, terminated)
-        episode_return, episode_length = episode_return + float(reward), episode_length + 1
-        if terminated or truncated:
-            log["return"].append(episode_return)
-            log["length"].append(episode_length)
-            log["wall_s"].append(time.perf_counter() - start)
-            obs, _ = env.reset()
-            episode_return, episode_length = 0.0, 0
-        else:
-            obs = next_obs
-
-        done_steps = t + 1
-        if done_steps % cfg.eval_every == 0 or done_steps == cfg.total_timesteps:
-            evaluate_now(done_steps)  # before this step's training, as SB3's callbacks see it
-        if done_steps > cfg.learning_starts and done_steps % cfg.train_freq == 0:
-            for _ in range(cfg.gradient_steps):
-                losses = agent.update(buffer.sample(cfg.batch_size, rng))
-            if not all(math.isfinite(v) for v in losses.values()):
-                raise FloatingPointError(
-                    f"{cfg.label} seed {seed}: non-finite losses {losses} at env step {done_steps}"
-                )
-    train_wall_s = time.perf_counter() - start
-    env.close()
-    eval_env.close()
-    return RunResult(
-        episodes=episodes_frame(log["return"], log["length"], log["wall_s"]),
-        tables={"eval": eval_frame(eval_rows)},
-        scalars=run_summary(eval_rows, train_wall_s, cfg.total_timesteps),
-    )
-
-
-# ---------------------------------------------------------------------------------------------------------
 # Stable-Baselines3 DDPG at the same hyperparameters (external reference)
 
 
 def train_sb3_ddpg(cfg: SB3DDPGConfig, seed: int, progress: bool = False) -> RunResult:
     """SB3 ``DDPG("MlpPolicy")`` with every hyperparameter of ``cfg``; training episodes and periodic
-    deterministic evaluations are logged exactly as :func:`train_off_policy` logs them."""
+    deterministic evaluations are logged exactly as
+    :func:`pglab.algos.common.off_policy.train_off_policy` logs them."""
     from stable_baselines3 import DDPG
     from stable_baselines3.common.callbacks import BaseCallback
     from stable_baselines3.common.noise import NormalActionNoise
 
-    from pglab.algos.sb3 import EpisodeLogger
+    from pglab.algos.common.sb3_logging import EpisodeLogger
 
     seed_everything(seed)
     env, eval_env = make_env(cfg.env_id, cfg.env_kwargs), make_env(cfg.env_id, cfg.env_kwargs)
@@ -588,14 +256,7 @@ def train_sb3_ddpg(cfg: SB3DDPGConfig, seed: int, progress: bool = False) -> Run
             returns, _ = evaluate(
                 lambda o: model.predict(o, deterministic=True)[0], eval_env, seed, cfg.eval_episodes
             )
-            eval_rows.append(
-                {
-                    "env_steps": self.num_timesteps,
-                    "eval_return": float(np.mean(returns)),
-                    "eval_std": float(np.std(returns)),
-                    "wall_s": time.perf_counter() - start,
-                }
-            )
+            eval_rows.append(eval_row(returns, self.num_timesteps, time.perf_counter() - start))
 
         def _on_training_start(self) -> None:
             self._evaluate()
@@ -614,57 +275,5 @@ def train_sb3_ddpg(cfg: SB3DDPGConfig, seed: int, progress: bool = False) -> Run
     return RunResult(
         episodes=logger.episodes(),
         tables={"eval": eval_frame(eval_rows)},
-        scalars=run_summary(eval_rows, train_wall_s, model.num_timesteps),
+        scalars=summarize_evals(eval_rows, train_wall_s, model.num_timesteps),
     )
-
-
-# ---------------------------------------------------------------------------------------------------------
-# Exact check: the DPG is the sigma -> 0 limit of the stochastic policy gradient (seed 003 slide 33)
-
-
-def cosine_bandit(
-    sigmas,
-    *,
-    theta: float = 0.4,
-    k: float = 1.3,
-    c: float = 2.0,
-    states: tuple[float, ...] = (-1.5, -0.4, 0.3, 0.9, 2.0),
-    n_samples: int = 200_000,
-    seed: int = 0,
-) -> pd.DataFrame:
-    """Stochastic and deterministic policy gradients on a one-step bandit with a closed form.
-
-    Reward r(s, a) = -(a - k s)^2 + c cos(a), states uniform on ``states``, policy a ~ N(theta s, sigma^2):
-    exact stochastic PG  d/dtheta E[r] = mean_s[-2 (theta - k) s^2 - c exp(-sigma^2 / 2) s sin(theta s)]
-    (E cos a = exp(-sigma^2/2) cos(theta s)); DPG = d/dtheta mean_s r(s, theta s), by :func:`dpg_objective` and
-    autograd with the reward as a known critic. Per sigma, also the Monte Carlo mean, standard error and
-    per-sample std of the likelihood-ratio estimator (a - theta s) s / sigma^2 r(s, a) and of the reparameterised
-    (SVG) estimator s dr/da(s, a), both unbiased for the stochastic PG.
-    """
-    s = np.asarray(states, dtype=np.float64)
-    actor = nn.Linear(1, 1, bias=False).double()
-    with torch.no_grad():
-        actor.weight.fill_(theta)
-
-    def reward(obs, action):
-        return -((action - k * obs) ** 2) + c * torch.cos(action)
-
-    (dpg,) = torch.autograd.grad(dpg_objective(actor, reward, torch.as_tensor(s[:, None])), actor.weight)
-    rng = np.random.default_rng(seed)
-    rows = []
-    for sigma in sigmas:
-        states_mc = rng.choice(s, n_samples)
-        a = theta * states_mc + sigma * rng.standard_normal(n_samples)
-        r = -((a - k * states_mc) ** 2) + c * np.cos(a)
-        likelihood_ratio = (a - theta * states_mc) * states_mc / sigma**2 * r
-        reparameterised = states_mc * (-2 * (a - k * states_mc) - c * np.sin(a))
-        exact = np.mean(-2 * (theta - k) * s**2 - c * np.exp(-(sigma**2) / 2) * s * np.sin(theta * s))
-        row = {"sigma": sigma, "stochastic_pg": exact, "dpg": dpg.item(), "gap": abs(exact - dpg.item())}
-        for name, samples in (("lr", likelihood_ratio), ("reparam", reparameterised)):
-            row |= {
-                f"{name}_mean": samples.mean(),
-                f"{name}_se": samples.std() / math.sqrt(n_samples),
-                f"{name}_sample_std": samples.std(),
-            }
-        rows.append(row)
-    return pd.DataFrame(rows)

@@ -11,7 +11,7 @@ no maximisation: y = r + gamma (1 - terminated) V_w-(s'), with a Polyak-averaged
 (y - Q_w(s, a))^2 trains all three heads. Exploration adds Gaussian noise to mu(s), as DDPG does.
 
 Everything else -- replay, schedule, evaluation, the defaults of :class:`NAFConfig` -- is the off-policy loop of
-:mod:`pglab.algos.ddpg`, so NAF and DDPG differ only in how the critic is parameterised and what the actor is.
+:mod:`pglab.algos.common.off_policy` (DDPG's too), so NAF and DDPG differ only in how the critic is parameterised and what the actor is.
 """
 
 from __future__ import annotations
@@ -26,12 +26,14 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from pglab.algos.ddpg import Batch, OffPolicyConfig, adam, hard_copy, mlp, obs_tensor, polyak_update
+from pglab.algos.common.off_policy import OffPolicyConfig
+from pglab.algos.common.replay import Batch
+from pglab.algos.common.torch_nets import adam, hard_copy, mlp, obs_tensor, polyak_update
 
 
 @dataclass(frozen=True)
 class NAFConfig(OffPolicyConfig):
-    """NAF on the off-policy loop of :mod:`pglab.algos.ddpg`. Defaults are DDPG's (zoo Pendulum-v1), so the two
+    """NAF on the off-policy loop of :mod:`pglab.algos.common.off_policy`. Defaults are DDPG's (zoo Pendulum-v1), so the two
     compare at equal budgets; the NAF paper's own per-task settings were not retrieved (reference §2.3)."""
 
     label: ClassVar[str] = "NAF"

@@ -23,20 +23,16 @@ import math
 import time
 from dataclasses import dataclass
 
-import gymnasium as gym
 import numpy as np
 import pandas as pd
 from gymnasium import spaces
 
+from pglab.algos.common.env import check_env_spaces, make_env
+from pglab.algos.common.evaluation import run_tests
+from pglab.algos.common.gae import compute_gae
 from pglab.results import RunResult, episodes_frame
-from pglab.seeding import eval_seed, seed_everything
+from pglab.seeding import seed_everything
 from pglab.validation import check_env_kwargs, check_int, check_real, check_widths
-
-
-def make_env(env_id: str, env_kwargs: tuple = ()) -> gym.Env:
-    """``gym.make(env_id, **dict(env_kwargs))`` (pglab's own ids are registered on ``import pglab``)."""
-    return gym.make(env_id, **dict(env_kwargs))
-
 
 # ---------------------------------------------------------------------------------------------------------
 # Config
@@ -87,8 +83,6 @@ class PPOConfig:
 
     def __post_init__(self) -> None:
         owner = type(self).__name__
-        if not isinstance(self.env_id, str) or not self.env_id:
-            raise TypeError(f"{owner}.env_id must be a non-empty gymnasium id string, got {self.env_id!r}")
         check_env_kwargs(owner, self.env_kwargs)
         for name, low in [("total_timesteps", 1), ("n_envs", 1), ("n_steps", 1), ("n_epochs", 1)]:
             check_int(owner, name, getattr(self, name), low)
@@ -108,24 +102,11 @@ class PPOConfig:
         check_widths(owner, "hidden_sizes", self.hidden_sizes, allow_empty=True)
         if self.normalize_advantage and self.n_steps * self.n_envs < 2:
             raise ValueError(f"{owner}: n_steps * n_envs must be >= 2 to normalise advantages, got 1")
-        env = make_env(self.env_id, self.env_kwargs)
-        try:
-            check_spaces(owner, env)
-        finally:
-            env.close()
+        check_env_spaces(owner, self.env_id, self.env_kwargs, discrete_actions=True, unbounded_actions=True)
 
     def run(self, seed: int, progress: bool = False) -> RunResult:
         """Train one run from scratch with ``seed``, then test it; see :func:`train`."""
         return train(self, seed, progress)
-
-
-def check_spaces(owner: str, env: gym.Env) -> None:
-    """pglab's PPO needs a flat Box observation and a Discrete or flat Box action space."""
-    obs, act = env.observation_space, env.action_space
-    if not (isinstance(obs, spaces.Box) and len(obs.shape) == 1):
-        raise ValueError(f"{owner}: the observation space must be a 1-D Box, got {obs}")
-    if not (isinstance(act, spaces.Discrete) or (isinstance(act, spaces.Box) and len(act.shape) == 1)):
-        raise ValueError(f"{owner}: the action space must be Discrete or a 1-D Box, got {act}")
 
 
 # ---------------------------------------------------------------------------------------------------------
@@ -383,35 +364,6 @@ class Adam:
 
 
 # ---------------------------------------------------------------------------------------------------------
-# Generalised advantage estimation
-
-
-def compute_gae(
-    rewards: np.ndarray,
-    values: np.ndarray,
-    next_values: np.ndarray,
-    terminated: np.ndarray,
-    truncated: np.ndarray,
-    gamma: float,
-    gae_lambda: float,
-) -> tuple[np.ndarray, np.ndarray]:
-    """GAE(λ) advantages and λ-returns (advantage + value) of a rollout, arrays of shape (T, n_envs).
-
-    ``next_values[t]`` is V of the state reached by step t: the next observation, or the final observation
-    when the episode was truncated at t (a time limit is bootstrapped); it is ignored where ``terminated``.
-    The λ-chain is cut at every episode end, terminated or truncated.
-    """
-    deltas = rewards + gamma * (1.0 - terminated) * next_values - values  # TD errors
-    decay = gamma * gae_lambda * (1.0 - (terminated | truncated))  # 0 across an episode end
-    advantages = np.zeros_like(deltas)
-    running = np.zeros_like(deltas[0])
-    for t in reversed(range(len(deltas))):  # A_t = δ_t + γλ A_{t+1} within an episode
-        running = deltas[t] + decay[t] * running
-        advantages[t] = running
-    return advantages, advantages + values
-
-
-# ---------------------------------------------------------------------------------------------------------
 # Environments: n copies stepped in a loop, reset in the same step they end
 
 
@@ -559,7 +511,13 @@ def train(cfg: PPOConfig, seed: int, progress: bool = False) -> RunResult:
 
         # ADVANTAGES: GAE(λ), bootstrapping time limits
         advantages, returns = compute_gae(
-            buf.rewards, buf.values, buf.next_values, buf.terminated, buf.truncated, cfg.gamma, cfg.gae_lambda
+            buf.rewards,
+            buf.values,
+            buf.next_values,
+            buf.terminated,
+            buf.terminated | buf.truncated,
+            cfg.gamma,
+            cfg.gae_lambda,
         )
         # flatten env-major, as SB3's RolloutBuffer does, then the old log-probs in one pass
         batch = {"obs": buf.obs, "actions": buf.actions, "advantages": advantages, "returns": returns}
@@ -582,43 +540,19 @@ def train(cfg: PPOConfig, seed: int, progress: bool = False) -> RunResult:
     train_wall_s = time.perf_counter() - start
     envs.close()
 
-    test_returns, test_lengths = evaluate(ac, cfg, seed)
+    def greedy_env_action(obs: np.ndarray) -> np.ndarray:
+        """The deterministic policy (argmax, or the mean clipped to the Box) as the env takes it."""
+        return ac.head.to_env(ac.head.mode(ac.pi.forward(np.asarray(obs, np.float32)[None])[0]))[0]
+
+    scalars, test_table = run_tests(greedy_env_action, cfg.env_id, cfg.env_kwargs, seed, cfg.test_episodes)
     log = envs.log
     return RunResult(
         episodes=episodes_frame(log["return"], log["length"], log["wall_s"], env_steps=log["env_steps"]),
-        tables={
-            "test": pd.DataFrame(
-                {"episode": range(len(test_returns)), "return": test_returns, "length": test_lengths}
-            ),
-            "updates": pd.DataFrame(updates),
-        },
+        tables={"test": test_table, "updates": pd.DataFrame(updates)},
         scalars={
-            "test_mean_return": float(np.mean(test_returns)),
-            "test_std_return": float(np.std(test_returns)),
-            "test_mean_length": float(np.mean(test_lengths)),
+            **scalars,
             "train_wall_s": train_wall_s,
             "env_steps": float(envs.steps),
             "s_per_env_step": train_wall_s / envs.steps,
         },
     )
-
-
-def evaluate(ac: ActorCritic, cfg: PPOConfig, seed: int) -> tuple[list[float], list[int]]:
-    """``cfg.test_episodes`` episodes of the deterministic policy (argmax / mean, clipped) on a fresh env whose
-    first reset uses ``eval_seed(seed, 0)`` (the same protocol as pglab.algos.sb3)."""
-    env = make_env(cfg.env_id, cfg.env_kwargs)
-    obs, _ = env.reset(seed=eval_seed(seed, 0))
-    returns, lengths = [], []
-    for _ in range(cfg.test_episodes):
-        ret, length, done = 0.0, 0, False
-        while not done:
-            x = np.asarray(obs, np.float32)[None]
-            obs, reward, terminated, truncated, _ = env.step(
-                ac.head.to_env(ac.head.mode(ac.pi.forward(x)[0]))[0]
-            )
-            ret, length, done = ret + float(reward), length + 1, terminated or truncated
-        returns.append(ret)
-        lengths.append(length)
-        obs, _ = env.reset()
-    env.close()
-    return returns, lengths

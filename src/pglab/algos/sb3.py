@@ -2,8 +2,9 @@
 
 Each config trains SB3's ``PPO``/``SAC`` with ``"MlpPolicy"`` on one env, logs every training episode through a
 callback into pglab's tidy episode table (``pglab.results.episodes_frame``), then tests the deterministic policy
-with SB3's ``evaluate_policy`` on a separate env whose first reset uses ``pglab.seeding.eval_seed(seed, 0)``
-(the protocol of pglab's own algorithms). Hyperparameters not listed in a config are SB3's defaults.
+(``model.predict(obs, deterministic=True)``) with :func:`pglab.algos.common.evaluation.run_tests`, the protocol of
+pglab's own algorithms (test episode ``k`` starts from ``reset(seed=eval_seed(seed, k))``). Hyperparameters not
+listed in a config are SB3's defaults.
 """
 
 from __future__ import annotations
@@ -13,65 +14,16 @@ from dataclasses import dataclass, fields
 from typing import ClassVar
 
 import numpy as np
-import pandas as pd
 from gymnasium import spaces
 from stable_baselines3 import PPO, SAC
 from stable_baselines3.common.base_class import BaseAlgorithm
-from stable_baselines3.common.callbacks import BaseCallback
-from stable_baselines3.common.evaluation import evaluate_policy
-from stable_baselines3.common.monitor import Monitor
-from stable_baselines3.common.vec_env import DummyVecEnv
 
-from pglab.algos.ppo import make_env
-from pglab.results import RunResult, episodes_frame
-from pglab.seeding import eval_seed, seed_everything
+from pglab.algos.common.env import check_env_spaces, make_env
+from pglab.algos.common.evaluation import run_tests
+from pglab.algos.common.sb3_logging import EpisodeLogger
+from pglab.results import RunResult
+from pglab.seeding import seed_everything
 from pglab.validation import check_env_kwargs, check_int, check_real
-
-
-class EpisodeLogger(BaseCallback):
-    """Log return, length, total env steps and wall-clock (since training start) of every training episode.
-
-    Returns are summed from the rewards the env hands SB3 at each step, before PPO adds its time-limit
-    bootstrap to them; ``progress`` shows a tqdm bar over env steps.
-    """
-
-    def __init__(self, progress: bool = False):
-        super().__init__()
-        self.progress = progress
-        self.log: dict[str, list] = {"return": [], "length": [], "env_steps": [], "wall_s": []}
-
-    def _on_training_start(self) -> None:
-        n_envs = self.training_env.num_envs
-        self._return, self._length = np.zeros(n_envs), np.zeros(n_envs, np.int64)
-        self._bar = None
-        if self.progress:
-            from tqdm.auto import tqdm
-
-            self._bar = tqdm(
-                total=self.locals["total_timesteps"], desc=type(self.model).__name__, unit="step"
-            )
-        self._t0 = time.perf_counter()
-
-    def _on_step(self) -> bool:
-        self._return += self.locals["rewards"]
-        self._length += 1
-        for i in np.flatnonzero(self.locals["dones"]):
-            self.log["return"].append(float(self._return[i]))
-            self.log["length"].append(int(self._length[i]))
-            self.log["env_steps"].append(self.num_timesteps)
-            self.log["wall_s"].append(time.perf_counter() - self._t0)
-            self._return[i], self._length[i] = 0.0, 0
-        if self._bar is not None:
-            self._bar.update(self.training_env.num_envs)
-        return True
-
-    def _on_training_end(self) -> None:
-        if self._bar is not None:
-            self._bar.close()
-
-    def episodes(self) -> pd.DataFrame:
-        log = self.log
-        return episodes_frame(log["return"], log["length"], log["wall_s"], env_steps=log["env_steps"])
 
 
 @dataclass(frozen=True)
@@ -90,11 +42,10 @@ class _SB3Experiment:
 
     def __post_init__(self) -> None:
         owner = type(self).__name__
-        if not isinstance(self.env_id, str) or not self.env_id:
-            raise TypeError(f"{owner}.env_id must be a non-empty gymnasium id string, got {self.env_id!r}")
         check_env_kwargs(owner, self.env_kwargs)
         check_int(owner, "total_timesteps", self.total_timesteps, 1)
         check_int(owner, "test_episodes", self.test_episodes, 1)
+        check_env_spaces(owner, self.env_id, self.env_kwargs, discrete_actions=True, unbounded_actions=True)
         env = make_env(self.env_id, self.env_kwargs)
         try:
             self._check_action_space(env.action_space)
@@ -130,27 +81,18 @@ class _SB3Experiment:
         train_wall_s = time.perf_counter() - start
         model.get_env().close()
 
-        test_env = DummyVecEnv([lambda: Monitor(make_env(self.env_id, self.env_kwargs))])
-        test_env.seed(eval_seed(seed, 0))  # applied at evaluate_policy's first reset
-        test_returns, test_lengths = evaluate_policy(
-            model,
-            test_env,
-            n_eval_episodes=self.test_episodes,
-            deterministic=True,
-            return_episode_rewards=True,
+        scalars, test_table = run_tests(
+            lambda obs: model.predict(obs, deterministic=True)[0],
+            self.env_id,
+            self.env_kwargs,
+            seed,
+            self.test_episodes,
         )
-        test_env.close()
         return RunResult(
             episodes=logger.episodes(),
-            tables={
-                "test": pd.DataFrame(
-                    {"episode": range(len(test_returns)), "return": test_returns, "length": test_lengths}
-                )
-            },
+            tables={"test": test_table},
             scalars={
-                "test_mean_return": float(np.mean(test_returns)),
-                "test_std_return": float(np.std(test_returns)),
-                "test_mean_length": float(np.mean(test_lengths)),
+                **scalars,
                 "train_wall_s": train_wall_s,
                 "env_steps": float(model.num_timesteps),
                 "s_per_env_step": train_wall_s / model.num_timesteps,

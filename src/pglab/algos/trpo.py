@@ -45,20 +45,11 @@ import torch.nn.functional as F
 from torch import nn
 from torch.nn.utils import parameters_to_vector, vector_to_parameters
 
-import pglab  # noqa: F401  (registers the pglab environments)
-from pglab.algos.ddpg import (
-    QNetwork,
-    ReplayBuffer,
-    adam,
-    check_box_env,
-    eval_frame,
-    evaluate,
-    hard_copy,
-    obs_tensor,
-    polyak_update,
-    run_summary,
-)
-from pglab.algos.ppo import make_env
+from pglab.algos.common.env import check_env_spaces, make_env
+from pglab.algos.common.evaluation import eval_frame, eval_row, evaluate, summarize_evals
+from pglab.algos.common.gae import compute_gae
+from pglab.algos.common.replay import ReplayBuffer
+from pglab.algos.common.torch_nets import QNetwork, adam, hard_copy, obs_tensor, polyak_update
 from pglab.results import RunResult, episodes_frame
 from pglab.seeding import seed_everything
 from pglab.validation import check_choice, check_env_kwargs, check_int, check_real, check_widths
@@ -115,8 +106,6 @@ class TRPOConfig:
 
     def __post_init__(self) -> None:
         owner = type(self).__name__
-        if not isinstance(self.env_id, str) or not self.env_id:
-            raise TypeError(f"{owner}.env_id must be a non-empty gymnasium id string, got {self.env_id!r}")
         check_env_kwargs(owner, self.env_kwargs)
         for name, low in [
             ("total_timesteps", 1),
@@ -147,11 +136,7 @@ class TRPOConfig:
         check_widths(owner, "hidden_sizes", self.hidden_sizes)
         if not isinstance(self.normalize_advantage, bool):
             raise TypeError(f"{owner}.normalize_advantage must be a bool, got {self.normalize_advantage!r}")
-        env = make_env(self.env_id, self.env_kwargs)
-        try:
-            check_box_env(owner, env)
-        finally:
-            env.close()
+        check_env_spaces(owner, self.env_id, self.env_kwargs, discrete_actions=False, unbounded_actions=False)
 
     label: ClassVar[str] = "TRPO"
 
@@ -324,30 +309,6 @@ def trust_region_step(
     }
 
 
-def gae(
-    rewards: np.ndarray,
-    values: np.ndarray,
-    next_values: np.ndarray,
-    terminated: np.ndarray,
-    episode_end: np.ndarray,
-    gamma: float,
-    lam: float,
-) -> tuple[np.ndarray, np.ndarray]:
-    """GAE(lambda) advantages and lambda-returns of one rollout (arrays of shape (T,)).
-
-    delta_t = r_t + gamma (1 - terminated_t) V(s_{t+1}) - V(s_t) with V(s_{t+1}) of the real next state (a
-    time-limit truncation bootstraps); A_t = delta_t + gamma lambda (1 - end_t) A_{t+1}, where end_t marks the last
-    step of an episode (terminated or truncated) and the rollout's last step continues into V(s_T) only via delta.
-    """
-    deltas = rewards + gamma * (1.0 - terminated) * next_values - values
-    advantages = np.zeros_like(deltas)
-    running = 0.0
-    for t in reversed(range(len(deltas))):
-        running = deltas[t] + gamma * lam * (1.0 - episode_end[t]) * running
-        advantages[t] = running
-    return advantages, advantages + values
-
-
 # ---------------------------------------------------------------------------------------------------------
 # Q-Prop: the control variate and its surrogate
 
@@ -510,14 +471,7 @@ def train(cfg: TRPOConfig, seed: int, progress: bool = False) -> RunResult:
 
     def evaluate_now(t: int) -> None:
         returns, _ = evaluate(greedy_env_action, eval_env, seed, cfg.eval_episodes)
-        eval_rows.append(
-            {
-                "env_steps": t,
-                "eval_return": float(np.mean(returns)),
-                "eval_std": float(np.std(returns)),
-                "wall_s": time.perf_counter() - start,
-            }
-        )
+        eval_rows.append(eval_row(returns, t, time.perf_counter() - start))
 
     evaluate_now(0)
     T = cfg.n_steps
@@ -569,7 +523,7 @@ def train(cfg: TRPOConfig, seed: int, progress: bool = False) -> RunResult:
         obs_t, next_obs_t = torch.from_numpy(buf["obs"]), torch.from_numpy(buf["next_obs"])
         with torch.no_grad():
             values, next_values = vf(obs_t)[:, 0].numpy(), vf(next_obs_t)[:, 0].numpy()
-        advantages, returns = gae(
+        advantages, returns = compute_gae(
             buf["rewards"], values, next_values, buf["terminated"], buf["end"], cfg.gamma, cfg.gae_lambda
         )
 
@@ -614,7 +568,7 @@ def train(cfg: TRPOConfig, seed: int, progress: bool = False) -> RunResult:
     return RunResult(
         episodes=episodes_frame(log["return"], log["length"], log["wall_s"]),
         tables={"eval": eval_frame(eval_rows), "updates": pd.DataFrame(updates)},
-        scalars=run_summary(eval_rows, train_wall_s, env_steps),
+        scalars=summarize_evals(eval_rows, train_wall_s, env_steps),
     )
 
 

@@ -16,7 +16,8 @@ import pandas as pd
 import torch
 
 import pglab  # noqa: F401  (registers pglab/ContinuousCartPole-v0)
-from pglab.algos.reinforce import ReinforceConfig, discounted_returns, env_action, make_policy, run_generators
+from pglab.algos.common.episodic import discounted_returns, env_action, make_policy, run_generators
+from pglab.algos.reinforce import ReinforceConfig
 from pglab.seeding import eval_seed
 
 

@@ -5,7 +5,7 @@ row per run with its test return and training cost, each run's best sliding-wind
 reached, and each run's state after its first ``k`` episodes. Nothing here trains anything.
 
 Training cost of a run ("train_s") is its training wall-clock, except for runs trained by the batched REINFORCE
-engine (:mod:`pglab.algos.batched`), which steps many runs in lockstep in one process, so a run's own clock
+engine (:mod:`pglab.algos.reinforce.batched`), which steps many runs in lockstep in one process, so a run's own clock
 counts its whole batch. The engine reports each run's equal share of its batch (``amortized_train_wall_s``);
 since a tick costs about the same for every active run, a run's cost is rather its share of the env steps:
 the engine's cost per env step (the batched runs' summed shares over their summed env steps) times the run's

@@ -1,7 +1,7 @@
 """Off-PAC and GAC(lambda) learning from uniform-random behaviour on tile-coded Mountain Car and Pendulum
 (seed 000, examples 3 and 4; reference ``offpolicy_actor_critic.md`` §4.5-4.6, figures F5 and F6).
 
-The learner is :class:`pglab.algos.offpolicy.LinearOffPolicyActorCritic` (its docstring has the update
+The learner is :class:`pglab.algos.offpolicy.tabular.LinearOffPolicyActorCritic` (its docstring has the update
 equations); this module supplies behaviour data, features and the evaluation protocol:
 
 - **Behaviour.** Uniform random and independent of the learner: Mountain Car b(a|s) = 1/3 (rho = 3 pi(a|s)),
@@ -36,10 +36,7 @@ import numpy as np
 import pandas as pd
 from tqdm.auto import tqdm
 
-from pglab.algos.offpolicy import (
-    CRITICS,
-    LinearOffPolicyActorCritic,
-)
+from pglab.algos.offpolicy.tabular import CRITICS, LinearOffPolicyActorCritic
 from pglab.envs.classic_batched import BatchedMountainCar, BatchedPendulum
 from pglab.envs.tiles import TileCoder, mountain_car_coder, pendulum_coder, pendulum_state
 from pglab.policies import LinearGaussianPolicy, LinearSoftmaxPolicy

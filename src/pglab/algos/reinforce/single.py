@@ -12,7 +12,7 @@ the episode replace ``v_t - b_t``) or ``learned`` (eq. 4: a state-value MLP fitt
 Adam, seed 004's REINFORCE with baseline, without a gamma^t factor as in seed 004's code).
 A Discrete action space gets a categorical (softmax) policy instead (CartPole-v1, Acrobot-v1, LunarLander-v3).
 
-Random streams of a run with seed ``s`` (the batched engine :mod:`pglab.algos.batched` draws the same numbers
+Random streams of a run with seed ``s`` (the batched engine :mod:`pglab.algos.reinforce.batched` draws the same numbers
 in the same order, which is what makes its runs equal to these):
 
 1. ``init``: ``SeedSequence(s).spawn(2)[0]``: the policy's layers, then the value net's (learned baseline only),
@@ -29,96 +29,31 @@ import math
 import time
 from dataclasses import dataclass, replace
 
-import gymnasium as gym
 import numpy as np
-import pandas as pd
 import torch
 import torch.nn.functional as F
 from tqdm.auto import tqdm
 
-import pglab  # noqa: F401  (registers pglab/ContinuousCartPole-v0)
-from pglab.policies import INIT_SCHEMES, CategoricalMLPPolicy, GaussianMLPPolicy, ValueMLP
+from pglab.algos.common.env import check_env_spaces, make_env
+from pglab.algos.common.episodic import discounted_returns, env_action, make_policy, obs_dim, run_generators
+from pglab.algos.common.evaluation import run_tests
+from pglab.algos.reinforce.batched import run_batched
+from pglab.policies import INIT_SCHEMES, GaussianMLPPolicy, ValueMLP
 from pglab.results import RunResult, episodes_frame
-from pglab.seeding import eval_seed, seed_everything
+from pglab.seeding import seed_everything
 from pglab.validation import check_choice, check_int, check_real, check_widths
 
 BASELINES = ("none", "constant", "standardized", "learned")
 
 
 # --------------------------------------------------------------------------------------------------
-# Shared pieces (also used by the batched engine and the actor-critic)
+# Returns (the returns-to-go are :func:`pglab.algos.common.episodic.discounted_returns`)
 # --------------------------------------------------------------------------------------------------
-
-
-def run_generators(seed: int) -> tuple[np.random.Generator, np.random.Generator]:
-    """The ``(init, actions)`` generators of run ``seed`` (streams 1 and 2 of the module docstring)."""
-    init_seq, action_seq = np.random.SeedSequence(seed).spawn(2)
-    return np.random.default_rng(init_seq), np.random.default_rng(action_seq)
-
-
-def discounted_returns(rewards, gamma: float) -> np.ndarray:
-    """Returns-to-go ``v_t = r_t + gamma * v_{t+1}`` (the starter's ``discount_rewards``), float64."""
-    returns = np.empty(len(rewards), dtype=np.float64)
-    running = 0.0
-    for t in range(len(rewards) - 1, -1, -1):
-        running = rewards[t] + gamma * running
-        returns[t] = running
-    return returns
 
 
 def standardize(returns: np.ndarray, eps: float) -> np.ndarray:
     """Seed 002's eq. 2: ``(v_t - mean(v)) / (std(v) + eps)`` over one episode (population std, ddof=0)."""
     return (returns - returns.mean()) / (returns.std() + eps)
-
-
-def obs_dim(env: gym.Env) -> int:
-    return int(np.prod(env.observation_space.shape))
-
-
-def make_policy(
-    env: gym.Env, hidden, init, sigma, learn_sigma, rng
-) -> GaussianMLPPolicy | CategoricalMLPPolicy:
-    """A Gaussian MLP policy for a 1-D Box action space (any width), a categorical one for a Discrete space."""
-    space = env.action_space
-    if isinstance(space, gym.spaces.Discrete):
-        return CategoricalMLPPolicy(obs_dim(env), int(space.n), hidden, init, rng)
-    if isinstance(space, gym.spaces.Box) and len(space.shape) == 1:
-        return GaussianMLPPolicy(obs_dim(env), space.shape[0], hidden, init, sigma, learn_sigma, rng)
-    raise ValueError(f"only Discrete and 1-D Box action spaces are supported, got {space}")
-
-
-def evaluate(policy, env_id: str, seed: int, episodes: int) -> tuple[list[float], list[int]]:
-    """Returns and lengths of ``episodes`` deterministic test episodes, episode ``i`` reset with ``eval_seed(seed, i)``."""
-    env = gym.make(env_id)
-    returns, lengths = [], []
-    for i in range(episodes):
-        obs, _ = env.reset(seed=eval_seed(seed, i))
-        total, length, done = 0.0, 0, False
-        while not done:
-            obs, reward, terminated, truncated, _ = env.step(env_action(env, policy.act_deterministic(obs)))
-            total, length, done = total + float(reward), length + 1, terminated or truncated
-        returns.append(total)
-        lengths.append(length)
-    env.close()
-    return returns, lengths
-
-
-def env_action(env: gym.Env, action):
-    """The action in the form ``env.step`` takes (a float64 array for Box spaces, an int for Discrete)."""
-    return (
-        action if isinstance(env.action_space, gym.spaces.Discrete) else np.asarray(action, dtype=np.float64)
-    )
-
-
-def summarize_tests(returns: list[float], lengths: list[int]) -> tuple[dict[str, float], pd.DataFrame]:
-    """Scalars ``test_mean_return``/``test_std_return`` (ddof=0)/``test_mean_length`` and the ``test`` table."""
-    table = pd.DataFrame({"episode": range(len(returns)), "return": returns, "length": lengths})
-    scalars = {
-        "test_mean_return": float(np.mean(returns)) if returns else float("nan"),
-        "test_std_return": float(np.std(returns)) if returns else float("nan"),
-        "test_mean_length": float(np.mean(lengths)) if lengths else float("nan"),
-    }
-    return scalars, table
 
 
 # --------------------------------------------------------------------------------------------------
@@ -163,10 +98,7 @@ class ReinforceConfig:
 
     def __post_init__(self) -> None:
         name = type(self).__name__
-        if not isinstance(self.env_id, str) or not self.env_id:
-            raise TypeError(f"{name}.env_id must be a non-empty str, got {self.env_id!r}")
-        if self.env_id not in gym.registry:
-            raise ValueError(f"{name}.env_id must be a registered gymnasium env id, got {self.env_id!r}")
+        check_env_spaces(name, self.env_id, discrete_actions=True, unbounded_actions=True)
         check_int(name, "episodes", self.episodes, low=1)
         check_widths(name, "hidden_sizes", self.hidden_sizes)
         check_choice(name, "init", self.init, INIT_SCHEMES)
@@ -191,7 +123,7 @@ class ReinforceConfig:
         """:meth:`run`, also returning the trained policy and value net (None without a learned baseline)."""
         seed_everything(seed)  # python, numpy, torch (one thread); the streams below are separate
         init_rng, action_rng = run_generators(seed)
-        env = gym.make(self.env_id)
+        env = make_env(self.env_id)
         policy = make_policy(env, self.hidden_sizes, self.init, self.sigma, self.learn_sigma, init_rng)
         optimizer = torch.optim.Adam(policy.parameters(), lr=self.learning_rate)
         value = value_optimizer = None
@@ -224,8 +156,9 @@ class ReinforceConfig:
         env.close()
         train_wall = time.perf_counter() - start
 
-        test_returns, test_lengths = evaluate(policy, self.env_id, seed, self.test_episodes)
-        scalars, test_table = summarize_tests(test_returns, test_lengths)
+        scalars, test_table = run_tests(
+            lambda o: env_action(env, policy.act_deterministic(o)), self.env_id, (), seed, self.test_episodes
+        )
         scalars.update(train_wall_s=train_wall, test_wall_s=time.perf_counter() - start - train_wall)
         if isinstance(policy, GaussianMLPPolicy):
             scalars["final_sigma"] = float(policy.std()[0].detach())
@@ -279,15 +212,17 @@ class ReinforceConfig:
 
     def run_many(self, seeds: list[int], progress: bool = False) -> list[RunResult]:
         """``[self.run(s) for s in seeds]``, trained together by the batched engine where it applies."""
-        from pglab.algos.batched import run_batched
-
         return run_batched([(self, s) for s in seeds], progress=progress)
 
     @staticmethod
     def run_group(pairs: list[tuple[ReinforceConfig, int]], progress: bool = False) -> list[RunResult]:
         """Train many ``(config, seed)`` pairs, batching those the engine can run together (see ``run_batched``)."""
-        from pglab.algos.batched import run_batched
-
+        pairs = list(pairs)
+        for config, _ in pairs:
+            if not isinstance(config, ReinforceConfig):
+                raise TypeError(
+                    f"run_group takes (ReinforceConfig, seed) pairs, got a {type(config).__name__}"
+                )
         return run_batched(pairs, progress=progress)
 
 

@@ -9,8 +9,8 @@ ticks (default 4); then all waiting runs get their REINFORCE update together and
 This costs ~2-5% idle lanes early in training (episodes of ~40 steps), far less later, and divides the
 per-update overhead by the number of runs updated together. Runs leave the batch when their budget is spent.
 
-**Same algorithm.** It is :meth:`ReinforceConfig.run <pglab.algos.reinforce.ReinforceConfig.run>`, not an
-approximation: the same random streams consumed in the same order (see :mod:`pglab.algos.reinforce`; action
+**Same algorithm.** It is :meth:`ReinforceConfig.run <pglab.algos.reinforce.single.ReinforceConfig.run>`, not an
+approximation: the same random streams consumed in the same order (see :mod:`pglab.algos.reinforce.single`; action
 noise and initial states are drawn ahead in blocks, which leaves each sequence unchanged), the same returns,
 baselines and loss, torch's Adam formulas, and float64 parameters, Adam state, returns, weights and physics.
 Only the policy's forward/backward passes run in ``compute_dtype`` (float32 by default: half the memory
@@ -40,13 +40,15 @@ from __future__ import annotations
 import functools
 import time
 from dataclasses import dataclass, fields
+from typing import TYPE_CHECKING
 
 import gymnasium as gym
 import numpy as np
 from gymnasium.utils import seeding
 from tqdm.auto import tqdm
 
-from pglab.algos.reinforce import ReinforceConfig, discounted_returns, run_generators, summarize_tests
+from pglab.algos.common.episodic import discounted_returns, run_generators
+from pglab.algos.common.evaluation import summarize_tests
 from pglab.envs.cartpole import (
     RESET_HIGH,
     RESET_LOW,
@@ -57,6 +59,9 @@ from pglab.envs.cartpole import (
 from pglab.policies import mlp_init_arrays
 from pglab.results import RunResult, episodes_frame
 from pglab.seeding import eval_seed
+
+if TYPE_CHECKING:  # the config imports this engine (for run_group), not the other way round
+    from pglab.algos.reinforce.single import ReinforceConfig
 
 #: Fields that may differ between the runs of one batch (everything else must be equal).
 PER_RUN_FIELDS = (
@@ -116,8 +121,7 @@ def _env_spec(env_id: str) -> _EnvSpec | None:
 def supports(config: ReinforceConfig) -> bool:
     """Whether the engine can train ``config``: the continuous cart-pole (+1 per step), one hidden layer."""
     return (
-        isinstance(config, ReinforceConfig)
-        and len(config.hidden_sizes) == 1
+        len(config.hidden_sizes) == 1
         and (config.baseline != "learned" or len(config.value_hidden_sizes) == 1)
         and _env_spec(config.env_id) is not None
     )
@@ -136,9 +140,7 @@ def run_batched(pairs: list[tuple[ReinforceConfig, int]], progress: bool = False
     ``config.run(seed)``. Each result is what ``config.run(seed)`` gives, in the sense of the module docstring.
     """
     pairs = list(pairs)
-    for config, seed in pairs:
-        if not isinstance(config, ReinforceConfig):
-            raise TypeError(f"run_batched takes (ReinforceConfig, seed) pairs, got a {type(config).__name__}")
+    for _, seed in pairs:
         if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
             raise ValueError(f"run_batched: seeds must be non-negative ints, got {seed!r}")
     results: list[RunResult | None] = [None] * len(pairs)
@@ -286,7 +288,9 @@ class BatchedReinforce:
         first = self.configs[0]
         for config in self.configs:
             if not supports(config):
-                raise ValueError(f"BatchedReinforce cannot run {config!r}; see pglab.algos.batched.supports")
+                raise ValueError(
+                    f"BatchedReinforce cannot run {config!r}; see pglab.algos.reinforce.batched.supports"
+                )
             if batch_key(config) != batch_key(first):
                 differ = [
                     f.name

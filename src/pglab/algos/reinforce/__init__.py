@@ -1,0 +1,7 @@
+"""REINFORCE with the baselines of seed 002: the single-run algorithm (:mod:`~pglab.algos.reinforce.single`) and
+the batched engine that trains many runs of it in lockstep (:mod:`~pglab.algos.reinforce.batched`)."""
+
+from pglab.algos.common.episodic import discounted_returns
+from pglab.algos.reinforce.single import BASELINES, ReinforceConfig, seed_002_variants, standardize
+
+__all__ = ["BASELINES", "ReinforceConfig", "discounted_returns", "seed_002_variants", "standardize"]
