@@ -186,12 +186,12 @@ def test_unknown_option_is_named_through_gym_make():
 @pytest.mark.parametrize(
     ("kwargs", "pattern"),
     [
-        ({"force_scale": 0.0}, r"force_scale must be .*> 0.*got 0\.0"),
+        ({"force_scale": 0.0}, r"force_scale must be in \(0\.0, inf\), got 0\.0"),
         ({"force_scale": -1.0}, r"force_scale must be .*got -1\.0"),
         ({"force_scale": float("nan")}, r"force_scale must be a finite.*got nan"),
-        ({"action_bound": 0.0}, r"action_bound must be .*> 0 or None.*got 0\.0"),
-        ({"action_bound": float("inf")}, r"action_bound must be a finite.*or None.*got inf"),
-        ({"action_penalty": -0.1}, r"action_penalty must be .*>= 0, got -0\.1"),
+        ({"action_bound": 0.0}, r"action_bound must be in \(0\.0, .*\], got 0\.0"),
+        ({"action_bound": float("inf")}, r"action_bound must be a finite number in \(0\.0, .*\], got inf"),
+        ({"action_penalty": -0.1}, r"action_penalty must be in \[0\.0, inf\), got -0\.1"),
         ({"render_mode": "human"}, r"render_mode must be None or 'rgb_array', got 'human'"),
     ],
 )
@@ -204,7 +204,7 @@ def test_bad_option_values_raise_value_error_naming_them(kwargs, pattern):
 
 
 def test_bad_option_types_and_batched_arguments():
-    with pytest.raises(TypeError, match=r"force_scale must be a real number, got '1'"):
+    with pytest.raises(TypeError, match=r"force_scale must be a real number, got str '1'"):
         ContinuousCartPoleEnv(force_scale="1")
     with pytest.raises(ValueError, match=r"num_envs must be an int >= 1, got 0"):
         BatchedContinuousCartPole(0)

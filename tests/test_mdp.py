@@ -319,7 +319,7 @@ def test_tabular_mdp_validation():
         M.TabularMDP(good.P, good.R, [0.5, 0.0, 0.0], good.features, 1.0)
     with pytest.raises(ValueError, match="TabularMDP.features must have shape"):
         M.TabularMDP(good.P, good.R, good.mu0, np.ones((2, 1)), 1.0)
-    with pytest.raises(TypeError, match="TabularMDP.gamma must be a number"):
+    with pytest.raises(TypeError, match="TabularMDP.gamma must be a real number"):
         M.TabularMDP(good.P, good.R, good.mu0, good.features, "0.9")
     with pytest.raises(ValueError, match="must be finite"):
         M.TabularMDP(good.P, good.R * np.nan, good.mu0, good.features, 1.0)

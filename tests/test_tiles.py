@@ -331,7 +331,7 @@ def test_pendulum_angle_wraps_around():
         (lambda: tiles("iht", 4, [0.1]), TypeError, "iht_or_size must be an IHT"),
         (lambda: tileswrap(IHT(8), 4, [0.1], [2, 2]), ValueError, "wrapwidths has 2 entries for 1 floats"),
         (lambda: tileswrap(IHT(8), 4, [0.1], [-2]), ValueError, "wrapwidths must be positive ints"),
-        (lambda: IHT(0), ValueError, "IHT.size must be >= 1, got 0"),
+        (lambda: IHT(0), ValueError, "IHT.size must be an int >= 1, got 0"),
         (lambda: TileCoder((0, 0), (1, 1, 1)), ValueError, "TileCoder.high must have 2 entries"),
         (lambda: TileCoder((0, 1), (1, 1)), ValueError, "TileCoder.high must be > low"),
         (lambda: TileCoder((0, 0), (1, 1), tiles=(4, 0)), ValueError, "TileCoder.tiles must be >= 1"),

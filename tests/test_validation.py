@@ -13,6 +13,7 @@ import pytest
 import pglab
 from pglab.validation import (
     check_choice,
+    check_env_id,
     check_env_kwargs,
     check_int,
     check_real,
@@ -183,6 +184,63 @@ def test_check_env_kwargs():
         check_env_kwargs("C", ((1, 2),))
     with pytest.raises(TypeError, match=r"^C\.env_kwargs values must be JSON-serialisable"):
         check_env_kwargs("C", (("bound", object()),))
+
+
+# ---------------------------------------------------------------------------------------------------------
+# check_env_id
+
+
+def test_check_env_id_accepts_registered_ids_including_pglab_ones():
+    assert check_env_id("C", "env_id", "CartPole-v1") == "CartPole-v1"
+    assert check_env_id("C", "env_id", "pglab/ContinuousCartPole-v0") == "pglab/ContinuousCartPole-v0"
+
+
+def test_check_env_id_names_the_field_and_the_value():
+    with pytest.raises(ValueError) as info:
+        check_env_id("PPOConfig", "env_id", "NoSuchEnv-v0")
+    assert str(info.value) == (
+        "PPOConfig.env_id must be a registered gymnasium env id, e.g. 'CartPole-v1', got 'NoSuchEnv-v0'"
+    )
+    for value in (None, 3, ""):
+        with pytest.raises(TypeError, match=r"^C\.env_id must be a non-empty gymnasium env id string"):
+            check_env_id("C", "env_id", value)
+
+
+SPACE_CHECKED = [
+    "pglab.algos.reinforce:ReinforceConfig",
+    "pglab.algos.ppo:PPOConfig",
+    "pglab.algos.trpo:TRPOConfig",
+    "pglab.algos.ddpg:DDPGConfig",
+    "pglab.algos.naf:NAFConfig",
+    "pglab.algos.sb3:SB3PPOConfig",
+]
+
+
+def _config_class(path: str) -> type:
+    import importlib
+
+    module, name = path.split(":")
+    return getattr(importlib.import_module(module), name)
+
+
+@pytest.mark.parametrize("config_path", [*SPACE_CHECKED, "pglab.algos.actor_critic:ActorCriticConfig"])
+def test_configs_refuse_unknown_env_ids_at_construction(config_path):
+    config_class = _config_class(config_path)
+    with pytest.raises(
+        ValueError, match=rf"^{config_class.__name__}\.env_id must be a registered gymnasium env id"
+    ):
+        config_class(env_id="NoSuchEnv-v0")
+
+
+@pytest.mark.parametrize("config_path", SPACE_CHECKED)
+def test_configs_refuse_unsupported_spaces_at_construction(config_path):
+    """Blackjack-v1 (a Tuple observation space) is a one-line ValueError at construction, not a crash in training."""
+    config_class = _config_class(config_path)
+    name = config_class.__name__
+    with pytest.raises(
+        ValueError, match=rf"^{name}\.env_id='Blackjack-v1': the observation space must be a 1-D Box"
+    ):
+        config_class(env_id="Blackjack-v1")
 
 
 # ---------------------------------------------------------------------------------------------------------

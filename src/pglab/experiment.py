@@ -12,23 +12,15 @@ import dataclasses
 import json
 import os
 from pathlib import Path
-from typing import Any, Protocol, TypeVar, runtime_checkable
+from typing import Any, TypeVar
 
 from pglab.paths import build_root, project_root
-from pglab.results import RunResult
 
 SCALES = ("smoke", "default", "paper")
 """``smoke``: CI, seconds to a minute per notebook; ``default``: every claim checkable within minutes;
 ``paper``: the source document's own protocol."""
 
 T = TypeVar("T")
-
-
-@runtime_checkable
-class Experiment(Protocol):
-    """What the store and the sweeps need of a config."""
-
-    def run(self, seed: int) -> RunResult: ...
 
 
 def validate_scale(scale: str) -> str:

@@ -20,6 +20,8 @@ from typing import Literal
 
 import numpy as np
 
+from pglab.validation import check_real
+
 _ATOL = 1e-9
 
 
@@ -38,12 +40,9 @@ def _as_float_array(value, name: str, ndim: int) -> np.ndarray:
 
 
 def check_gamma(gamma: float, name: str = "gamma") -> float:
-    """Return ``gamma`` as a float if it is a number in [0, 1], else raise naming ``name``."""
-    if isinstance(gamma, bool) or not isinstance(gamma, (int, float, np.floating, np.integer)):
-        raise TypeError(f"{name} must be a number, got {type(gamma).__name__}")
-    if not 0.0 <= float(gamma) <= 1.0:
-        raise ValueError(f"{name} must be in [0, 1], got {gamma}")
-    return float(gamma)
+    """Return ``gamma`` as a float if it is a number in [0, 1], else raise naming ``name`` (``Owner.field``)."""
+    owner, _, field = name.rpartition(".")
+    return check_real(owner or "mdp", field, gamma, 0, 1)
 
 
 @dataclass(frozen=True)

@@ -10,15 +10,11 @@ from __future__ import annotations
 
 import numpy as np
 
+from pglab.validation import check_int
+
 # --------------------------------------------------------------------------------------------------
 # Linear numpy policies
 # --------------------------------------------------------------------------------------------------
-
-
-def _check_size(value: int, name: str) -> int:
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
-        raise ValueError(f"{name} must be a positive int, got {value!r}")
-    return int(value)
 
 
 class LinearSoftmaxPolicy:
@@ -30,8 +26,8 @@ class LinearSoftmaxPolicy:
     discrete = True
 
     def __init__(self, n_actions: int, n_features: int) -> None:
-        self.n_actions = _check_size(n_actions, "n_actions")
-        self.n_features = _check_size(n_features, "n_features")
+        self.n_actions = check_int(type(self).__name__, "n_actions", n_actions, 1)
+        self.n_features = check_int(type(self).__name__, "n_features", n_features, 1)
         self.param_shape = (self.n_actions, self.n_features)
         self._actions = np.arange(self.n_actions)
 
@@ -87,7 +83,7 @@ class LinearGaussianPolicy:
     discrete = False
 
     def __init__(self, n_features: int) -> None:
-        self.n_features = _check_size(n_features, "n_features")
+        self.n_features = check_int(type(self).__name__, "n_features", n_features, 1)
         self.param_shape = (2, self.n_features)
 
     def mean_std(self, theta: np.ndarray, phi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

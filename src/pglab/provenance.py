@@ -122,12 +122,6 @@ def notebook_code_hash(source: str) -> str:
 
 
 @functools.cache
-def source_hash() -> str:
-    """SHA-256 over the whole library's source (recorded in provenance stamps)."""
-    return _hash_files(dependency_files())
-
-
-@functools.cache
 def package_versions() -> dict[str, str]:
     """Installed versions of the packages that shape results, plus Python."""
     versions = {"python": platform.python_version()}

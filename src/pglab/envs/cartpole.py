@@ -22,6 +22,8 @@ from gymnasium import logger, spaces
 from gymnasium.envs.classic_control import utils
 from gymnasium.utils import seeding
 
+from pglab.validation import check_real
+
 # CartPole-v1 constants, written exactly as in gymnasium's classic_control/cartpole.py so the floats agree.
 GRAVITY = 9.8
 MASSCART = 1.0
@@ -84,32 +86,18 @@ def survival_reward(clipped_action: np.ndarray, action_penalty: float) -> np.nda
     return 1.0 - action_penalty * np.square(clipped_action)
 
 
-def _real(owner: str, name: str, value) -> float:
-    if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise TypeError(f"{owner}.{name} must be a real number, got {value!r} ({type(value).__name__})")
-    return float(value)
-
-
 def _check_options(
     owner: str, force_scale: float, action_bound: float | None, action_penalty: float
 ) -> tuple[float, float | None, float]:
     """Validate the shared options; return them as floats (``action_bound`` rounded to the float32 Box bound)."""
-    force_scale = _real(owner, "force_scale", force_scale)
-    if not (math.isfinite(force_scale) and force_scale > 0):
-        raise ValueError(
-            f"{owner}.force_scale must be a finite number > 0 (newtons per action unit), got {force_scale!r}"
+    force_scale = check_real(owner, "force_scale", force_scale, 0.0, low_open=True)
+    if action_bound is not None:  # None: unbounded
+        action_bound = check_real(
+            owner, "action_bound", action_bound, 0.0, float(np.finfo(np.float32).max), low_open=True
         )
-    if action_bound is not None:
-        action_bound = _real(owner, "action_bound", action_bound)
-        if not (0 < action_bound <= float(np.finfo(np.float32).max)):  # also rejects nan and inf
-            raise ValueError(
-                f"{owner}.action_bound must be a finite number > 0 or None (unbounded), got {action_bound!r}"
-            )
         # Clip to exactly the float32 bound the agent sees in action_space, so in-space actions are untouched.
         action_bound = float(np.float32(action_bound))
-    action_penalty = _real(owner, "action_penalty", action_penalty)
-    if not (math.isfinite(action_penalty) and action_penalty >= 0):
-        raise ValueError(f"{owner}.action_penalty must be a finite number >= 0, got {action_penalty!r}")
+    action_penalty = check_real(owner, "action_penalty", action_penalty, 0.0)
     return force_scale, action_bound, action_penalty
 
 

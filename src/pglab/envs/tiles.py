@@ -34,6 +34,8 @@ from collections.abc import Callable, Sequence
 import gymnasium as gym
 import numpy as np
 
+from pglab.validation import check_int
+
 _MASK64 = (1 << 64) - 1
 _FNV_OFFSET = 0xCBF29CE484222325
 _FNV_PRIME = 0x100000001B3
@@ -57,11 +59,7 @@ class IHT:
     """
 
     def __init__(self, size: int):
-        if isinstance(size, bool) or not isinstance(size, (int, np.integer)):
-            raise TypeError(f"IHT.size must be an int, got {type(size).__name__} {size!r}")
-        if size < 1:
-            raise ValueError(f"IHT.size must be >= 1, got {size}")
-        self.size = int(size)
+        self.size = check_int("IHT", "size", size, 1)
         self.overfull_count = 0
         self.dictionary: dict[tuple[int, ...], int] = {}
 

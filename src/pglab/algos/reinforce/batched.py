@@ -59,6 +59,7 @@ from pglab.envs.cartpole import (
 from pglab.policies import mlp_init_arrays
 from pglab.results import RunResult, episodes_frame
 from pglab.seeding import eval_seed
+from pglab.validation import check_seeds
 
 if TYPE_CHECKING:  # the config imports this engine (for run_group), not the other way round
     from pglab.algos.reinforce.single import ReinforceConfig
@@ -140,9 +141,8 @@ def run_batched(pairs: list[tuple[ReinforceConfig, int]], progress: bool = False
     ``config.run(seed)``. Each result is what ``config.run(seed)`` gives, in the sense of the module docstring.
     """
     pairs = list(pairs)
-    for _, seed in pairs:
-        if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-            raise ValueError(f"run_batched: seeds must be non-negative ints, got {seed!r}")
+    if pairs:
+        check_seeds([seed for _, seed in pairs])
     results: list[RunResult | None] = [None] * len(pairs)
     groups: dict[tuple, list[int]] = {}
     for i, (config, seed) in enumerate(pairs):
