@@ -445,6 +445,95 @@ def value_update(vf: nn.Module, opt: torch.optim.Optimizer, obs, returns, cfg: T
     return float(np.mean(losses)) if losses else float("nan")
 
 
+class EpisodeLog:
+    """The training env's current episode and the log of finished ones (return, length, wall-clock)."""
+
+    def __init__(self, env, seed: int, start: float) -> None:
+        self.env, self.start = env, start
+        self.obs, _ = env.reset(seed=seed)
+        self.episode_return, self.episode_length = 0.0, 0
+        self.log: dict[str, list] = {"return": [], "length": [], "wall_s": []}
+
+    def step(self, action: np.ndarray) -> tuple:
+        """Step the env with ``action``; on an episode end log it and reset. Returns the step's transition."""
+        obs = self.obs
+        next_obs, reward, terminated, truncated, _ = self.env.step(action)
+        self.episode_return, self.episode_length = (
+            self.episode_return + float(reward),
+            self.episode_length + 1,
+        )
+        if terminated or truncated:
+            self.log["return"].append(self.episode_return)
+            self.log["length"].append(self.episode_length)
+            self.log["wall_s"].append(time.perf_counter() - self.start)
+            self.obs, _ = self.env.reset()
+            self.episode_return, self.episode_length = 0.0, 0
+        else:
+            self.obs = next_obs
+        return obs, reward, next_obs, terminated, truncated
+
+
+def rollout_buffer(T: int, obs_dim: int, act_dim: int) -> dict[str, np.ndarray]:
+    """float32 arrays for one batch of ``T`` steps (``end`` marks an episode's last step)."""
+    return {
+        "obs": np.zeros((T, obs_dim), np.float32),
+        "next_obs": np.zeros((T, obs_dim), np.float32),
+        "actions": np.zeros((T, act_dim), np.float32),
+        "rewards": np.zeros(T, np.float32),
+        "terminated": np.zeros(T, np.float32),
+        "end": np.zeros(T, np.float32),
+    }
+
+
+def collect_batch(policy: GaussianPolicy, episodes: EpisodeLog, buf: dict, rng, critic, low, high) -> None:
+    """ROLLOUT: ``T`` steps of the Gaussian policy (noise from ``rng``), actions clipped only on the way to the
+    env; every transition also goes to the Q-Prop critic's replay buffer."""
+    std = policy.log_std.detach().exp().numpy()
+    act_dim = buf["actions"].shape[1]
+    for t in range(len(buf["rewards"])):
+        with torch.no_grad():
+            mean = policy.mean(obs_tensor(episodes.obs)).numpy()
+        action = (mean + std * rng.standard_normal(act_dim)).astype(np.float32)
+        obs, reward, next_obs, terminated, truncated = episodes.step(np.clip(action, low, high))
+        buf["obs"][t], buf["actions"][t], buf["rewards"][t], buf["next_obs"][t] = (
+            obs,
+            action,
+            reward,
+            next_obs,
+        )
+        buf["terminated"][t], buf["end"][t] = terminated, terminated or truncated
+        if critic is not None:
+            critic.buffer.add(obs, action, reward, next_obs, terminated)
+
+
+def update(policy, vf, vf_opt, critic, buf: dict, cfg: TRPOConfig, rng) -> dict[str, float]:
+    """One batch's learning: GAE(lambda) advantages from V of the real next states, the Q-Prop critic's fit
+    (before the policy step, rllab++ order), one trust-region step, then the value regression."""
+    obs_t, next_obs_t = torch.from_numpy(buf["obs"]), torch.from_numpy(buf["next_obs"])
+    with torch.no_grad():
+        values, next_values = vf(obs_t)[:, 0].numpy(), vf(next_obs_t)[:, 0].numpy()
+    advantages, returns = compute_gae(
+        buf["rewards"], values, next_values, buf["terminated"], buf["end"], cfg.gamma, cfg.gae_lambda
+    )
+    stats: dict[str, float] = {}
+    if critic is not None:
+        stats["critic_loss"] = critic.fit(policy, len(buf["rewards"]), cfg.gamma)
+    use_cv = critic is not None and critic.trained
+    surrogate, kl, info = policy_surrogates(
+        policy,
+        obs_t,
+        torch.from_numpy(buf["actions"]),
+        torch.from_numpy(advantages),
+        cfg.normalize_advantage,
+        critic.q if use_cv else None,
+        cfg.eta if use_cv else "zero",
+    )
+    stats.update(info)
+    stats.update(trust_region_step(policy, surrogate, kl, cfg))
+    stats["value_loss"] = value_update(vf, vf_opt, obs_t, torch.from_numpy(returns), cfg, rng)
+    return stats
+
+
 def train(cfg: TRPOConfig, seed: int, progress: bool = False) -> RunResult:
     """Train TRPO (or Q-Prop, for a :class:`QPropConfig`) for ``cfg.total_timesteps`` env steps with ``seed``.
 
@@ -464,7 +553,6 @@ def train(cfg: TRPOConfig, seed: int, progress: bool = False) -> RunResult:
         with torch.no_grad():
             return np.clip(policy.mean(obs_tensor(o)).numpy(), low, high)
 
-    log: dict[str, list] = {"return": [], "length": [], "wall_s": []}
     eval_rows: list[dict] = []
     updates: list[dict] = []
     start = time.perf_counter()
@@ -474,17 +562,9 @@ def train(cfg: TRPOConfig, seed: int, progress: bool = False) -> RunResult:
         eval_rows.append(eval_row(returns, t, time.perf_counter() - start))
 
     evaluate_now(0)
-    T = cfg.n_steps
-    buf = {
-        "obs": np.zeros((T, obs_dim), np.float32),
-        "next_obs": np.zeros((T, obs_dim), np.float32),
-        "actions": np.zeros((T, act_dim), np.float32),
-        "rewards": np.zeros(T, np.float32),
-        "terminated": np.zeros(T, np.float32),
-        "end": np.zeros(T, np.float32),
-    }
-    obs, _ = env.reset(seed=seed)
-    episode_return, episode_length, env_steps = 0.0, 0, 0
+    T, env_steps = cfg.n_steps, 0
+    buf = rollout_buffer(T, obs_dim, act_dim)
+    episodes = EpisodeLog(env, seed, start)
     n_iterations = -(-cfg.total_timesteps // T)
     iterations = range(n_iterations)
     if progress:
@@ -492,79 +572,21 @@ def train(cfg: TRPOConfig, seed: int, progress: bool = False) -> RunResult:
 
         iterations = tqdm(iterations, desc=f"{cfg.label} seed {seed}", unit="batch")
     for iteration in iterations:
-        # ROLLOUT: T steps of the Gaussian policy (noise from rng), actions clipped only on the way to the env
-        std = policy.log_std.detach().exp().numpy()
-        for t in range(T):
-            with torch.no_grad():
-                mean = policy.mean(obs_tensor(obs)).numpy()
-            action = (mean + std * rng.standard_normal(act_dim)).astype(np.float32)
-            next_obs, reward, terminated, truncated, _ = env.step(np.clip(action, low, high))
-            buf["obs"][t], buf["actions"][t], buf["rewards"][t], buf["next_obs"][t] = (
-                obs,
-                action,
-                reward,
-                next_obs,
-            )
-            buf["terminated"][t], buf["end"][t] = terminated, terminated or truncated
-            if critic is not None:
-                critic.buffer.add(obs, action, reward, next_obs, terminated)
-            episode_return, episode_length = episode_return + float(reward), episode_length + 1
-            if terminated or truncated:
-                log["return"].append(episode_return)
-                log["length"].append(episode_length)
-                log["wall_s"].append(time.perf_counter() - start)
-                obs, _ = env.reset()
-                episode_return, episode_length = 0.0, 0
-            else:
-                obs = next_obs
+        collect_batch(policy, episodes, buf, rng, critic, low, high)
         env_steps += T
-
-        # ADVANTAGES: GAE(lambda) with V of the real next states
-        obs_t, next_obs_t = torch.from_numpy(buf["obs"]), torch.from_numpy(buf["next_obs"])
-        with torch.no_grad():
-            values, next_values = vf(obs_t)[:, 0].numpy(), vf(next_obs_t)[:, 0].numpy()
-        advantages, returns = compute_gae(
-            buf["rewards"], values, next_values, buf["terminated"], buf["end"], cfg.gamma, cfg.gae_lambda
-        )
-
-        # CRITIC (Q-Prop): fit Q_w on the replay buffer before the policy step (rllab++ order)
-        stats: dict[str, float] = {}
-        if critic is not None:
-            stats["critic_loss"] = critic.fit(policy, T, cfg.gamma)
-        use_cv = critic is not None and critic.trained
-
-        # POLICY: one trust-region step on the TRPO or Q-Prop surrogate
-        surrogate, kl, info = policy_surrogates(
-            policy,
-            obs_t,
-            torch.from_numpy(buf["actions"]),
-            torch.from_numpy(advantages),
-            cfg.normalize_advantage,
-            critic.q if use_cv else None,
-            cfg.eta if use_cv else "zero",
-        )
-        stats.update(info)
-        stats.update(trust_region_step(policy, surrogate, kl, cfg))
-
-        # VALUE FUNCTION: minibatch regression on the lambda-returns
-        stats["value_loss"] = value_update(vf, vf_opt, obs_t, torch.from_numpy(returns), cfg, rng)
+        stats = update(policy, vf, vf_opt, critic, buf, cfg, rng)
         if not all(math.isfinite(p) for p in parameters_to_vector(policy.parameters()).tolist()):
             raise FloatingPointError(
                 f"{cfg.label} seed {seed}: non-finite policy after update {iteration}: {stats}"
             )
-        updates.append(
-            {
-                "update": iteration,
-                "env_steps": env_steps,
-                **stats,
-                "std": policy.log_std.detach().exp().mean().item(),
-            }
-        )
+        std = policy.log_std.detach().exp().mean().item()
+        updates.append({"update": iteration, "env_steps": env_steps, **stats, "std": std})
         if env_steps // cfg.eval_every > (env_steps - T) // cfg.eval_every or iteration == n_iterations - 1:
             evaluate_now(env_steps)
     train_wall_s = time.perf_counter() - start
     env.close()
     eval_env.close()
+    log = episodes.log
     return RunResult(
         episodes=episodes_frame(log["return"], log["length"], log["wall_s"]),
         tables={"eval": eval_frame(eval_rows), "updates": pd.DataFrame(updates)},
