@@ -285,6 +285,27 @@ class BatchedReinforce:
             raise ValueError("BatchedReinforce needs at least one (config, seed) pair")
         self.configs = [c for c, _ in pairs]
         self.seeds = [int(s) for _, s in pairs]
+        self._check_batch()
+        first = self.configs[0]
+        self.env = _env_spec(first.env_id)
+        self.max_steps = self.env.max_episode_steps
+        self._set_options(compute_dtype, max_wait, min_batch)
+        self.learn_sigma = first.learn_sigma
+        size = self._layout()
+        widest = self._return_tables()
+        self._per_run_settings(size)
+        self._init_parameters(size)
+        self._init_envs(widest)
+        # Logs (indexed by run id) and the finished runs' final parameters.
+        n = len(self.configs)
+        self.log_length = _zeros((n, int(self.budget.max())), np.int64)
+        self.log_wall = _zeros((n, int(self.budget.max())))
+        self.final_params = _zeros((n, size))
+        self.train_wall = np.zeros(n)
+        self._bind()
+
+    def _check_batch(self) -> None:
+        """Every config is one the engine supports, and they differ at most in :data:`PER_RUN_FIELDS`."""
         first = self.configs[0]
         for config in self.configs:
             if not supports(config):
@@ -300,9 +321,9 @@ class BatchedReinforce:
                 raise ValueError(
                     f"BatchedReinforce: runs of one batch may differ only in {PER_RUN_FIELDS}, not {differ}"
                 )
-        n = len(pairs)
-        self.env = _env_spec(first.env_id)
-        self.max_steps = steps = self.env.max_episode_steps
+
+    def _set_options(self, compute_dtype, max_wait: int, min_batch: int | None) -> None:
+        """Validate and store the engine's options (none of them is part of the algorithm)."""
         self.dtype = np.dtype(compute_dtype)
         if self.dtype not in (np.float32, np.float64):
             raise ValueError(
@@ -310,20 +331,25 @@ class BatchedReinforce:
             )
         if isinstance(max_wait, bool) or not isinstance(max_wait, int) or max_wait < 0:
             raise ValueError(f"BatchedReinforce.max_wait must be an int >= 0, got {max_wait!r}")
-        min_batch = max(1, n // 8) if min_batch is None else min_batch
+        min_batch = max(1, len(self.configs) // 8) if min_batch is None else min_batch
         if isinstance(min_batch, bool) or not isinstance(min_batch, int) or min_batch < 1:
             raise ValueError(f"BatchedReinforce.min_batch must be an int >= 1 or None, got {min_batch!r}")
         self.max_wait, self.min_batch = max_wait, min_batch
-        self.learn_sigma = first.learn_sigma
 
-        # Parameter layout: policy net, log-std (if learned), value net (if any run has a learned baseline).
+    def _layout(self) -> int:
+        """Parameter layout: policy net, log-std (if learned), value net (if any run has a learned baseline).
+        Returns the parameter count D of a run."""
+        first = self.configs[0]
         self.policy_net = Net(0, first.hidden_sizes[0])
         self.log_std_index = self.policy_net.end
-        value_start = self.log_std_index + int(self.learn_sigma)
+        self.value_start = self.log_std_index + int(self.learn_sigma)
         any_learned = any(c.baseline == "learned" for c in self.configs)
-        self.value_net = Net(value_start, first.value_hidden_sizes[0]) if any_learned else None
-        size = self.value_net.end if any_learned else value_start
+        self.value_net = Net(self.value_start, first.value_hidden_sizes[0]) if any_learned else None
+        return self.value_net.end if any_learned else self.value_start
 
+    def _return_tables(self) -> int:
+        """Update windows and the returns-to-go tables; returns the widest window."""
+        steps = self.max_steps
         # Update windows: each episode is padded to its own window (the smallest of 64, 128, ... holding it), so
         # that the rounding of its gradient's sums never depends on which other episodes share the update.
         windows = [_MIN_WINDOW]
@@ -333,15 +359,24 @@ class BatchedReinforce:
         widest = int(self.window_of[steps])
         # Returns-to-go of a +1-per-step episode with s steps left, and each length's mean and std of them,
         # computed exactly as the single run does (same arrays, same numpy calls), so the weights agree bitwise.
-        self.returns_left = np.concatenate([[0.0], discounted_returns(np.ones(widest), first.gamma)[::-1]])
-        returns_mean, returns_std = np.zeros(steps + 1), np.zeros(steps + 1)
+        self.returns_left = np.concatenate(
+            [[0.0], discounted_returns(np.ones(widest), self.configs[0].gamma)[::-1]]
+        )
+        self.returns_mean, self.returns_std = np.zeros(steps + 1), np.zeros(steps + 1)
         for length in range(1, steps + 1):
             episode_returns = np.ascontiguousarray(self.returns_left[length:0:-1])
-            returns_mean[length], returns_std[length] = episode_returns.mean(), episode_returns.std()
+            self.returns_mean[length], self.returns_std[length] = (
+                episode_returns.mean(),
+                episode_returns.std(),
+            )
         self.positions = np.arange(widest)
+        return widest
 
+    def _per_run_settings(self, size: int) -> None:
+        """Budgets, baseline weights and step sizes of each run."""
         # Per-run settings. The policy weight of an episode of length T is w_t = (v_t - shift[T]) / divisor[T]:
         # none (0, 1), constant (B, 1), standardized (mean, std + eps of the episode's v); learned: v_t - V(s_t).
+        n, steps = len(self.configs), self.max_steps
         self.run_id = np.arange(n)
         self.budget = np.array([c.episodes for c in self.configs])
         self.shift, self.divisor = np.zeros((n, steps + 1)), np.ones((n, steps + 1))
@@ -349,14 +384,17 @@ class BatchedReinforce:
             if config.baseline == "constant":
                 self.shift[k] = config.baseline_value
             elif config.baseline == "standardized":
-                self.shift[k], self.divisor[k] = returns_mean, returns_std + config.standardize_eps
+                self.shift[k], self.divisor[k] = self.returns_mean, self.returns_std + config.standardize_eps
         self.learned = np.array([c.baseline == "learned" for c in self.configs])
         self.neg_lr = np.empty((n, size))
-        self.neg_lr[:, :value_start] = -np.array([c.learning_rate for c in self.configs])[:, None]
-        self.neg_lr[:, value_start:] = -np.array([c.value_learning_rate for c in self.configs])[:, None]
+        self.neg_lr[:, : self.value_start] = -np.array([c.learning_rate for c in self.configs])[:, None]
+        self.neg_lr[:, self.value_start :] = -np.array([c.value_learning_rate for c in self.configs])[:, None]
 
+    def _init_parameters(self, size: int) -> None:
+        """Each run's initial parameters (stream 1 of its seed), Adam state and generators."""
         # Parameters (stream 1) and Adam moments, one (3, D) block per run; env and noise generators.
-        self.block = _zeros((n, 3, size))
+        first = self.configs[0]
+        self.block = _zeros((len(self.configs), 3, size))
         self.action_rngs, self.env_rngs = [], []
         for k, (config, seed) in enumerate(zip(self.configs, self.seeds, strict=True)):
             init_rng, action_rng = run_generators(seed)
@@ -371,7 +409,7 @@ class BatchedReinforce:
             if config.baseline == "learned":
                 sizes = (OBS_DIM, *first.value_hidden_sizes, 1)
                 self.value_net.load(params, mlp_init_arrays(sizes, config.value_init, init_rng))
-        self.adam_steps = np.zeros(n, dtype=np.int64)
+        self.adam_steps = np.zeros(len(self.configs), dtype=np.int64)
         self.correction1, self.correction2_sqrt = adam_tables(int(self.budget.max()))
         self.sigma = np.array([c.sigma for c in self.configs])
         if self.learn_sigma:
@@ -379,9 +417,12 @@ class BatchedReinforce:
         # The policy's parameters in compute_dtype, for acting; refreshed after each update.
         self.acting = self.block[:, 0, : self.policy_net.end].astype(self.dtype)
 
+    def _init_envs(self, widest: int) -> None:
+        """Each run's cart-pole (initial states from its env generator), history ring and episode counters."""
         # Environments; `current` is each run's history row of this tick: [obs, 1, noise]. The history keeps
         # the last `ring` ticks, enough for an episode that ended up to max_wait ticks ago.
-        self.ring = widest + max_wait
+        n = len(self.configs)
+        self.ring = widest + self.max_wait
         self.history = _zeros((n, self.ring, OBS_DIM + 2), self.dtype)
         self.noise = _zeros((n, 2 * _NOISE_BLOCK))
         self.noise_drawn = np.zeros(n, dtype=np.int64)
@@ -400,13 +441,6 @@ class BatchedReinforce:
         self.waiting, self.waiting_since = 0, 0
         self.tick = 0
         self.run_steps = 0
-
-        # Logs (indexed by run id) and the finished runs' final parameters.
-        self.log_length = _zeros((n, int(self.budget.max())), np.int64)
-        self.log_wall = _zeros((n, int(self.budget.max())))
-        self.final_params = _zeros((n, size))
-        self.train_wall = np.zeros(n)
-        self._bind()
 
     def _bind(self) -> None:
         """(Re)build the acting views and buffers for the runs currently in the batch."""
