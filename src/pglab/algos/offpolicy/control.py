@@ -142,6 +142,56 @@ class Trained:
     features: TileFeatureMap
 
 
+class _Runs:
+    """Per-run bookkeeping of a lockstep training: behaviour episodes finished, logs, frozen evaluations of the
+    target policy, divergence and the parameters at the end of each run's budget."""
+
+    def __init__(self, config, seeds: list[int], learner, features, start: float) -> None:
+        n_runs = len(seeds)
+        self.config, self.seeds, self.learner, self.features, self.start = (
+            config,
+            seeds,
+            learner,
+            features,
+            start,
+        )
+        self.finished = np.zeros(n_runs, dtype=np.int64)  # behaviour episodes finished per run
+        self.steps_done = np.zeros(n_runs, dtype=np.int64)  # behaviour steps of those episodes
+        self.episode_return, self.episode_length = np.zeros(n_runs), np.zeros(n_runs, dtype=np.int64)
+        self.returns, self.lengths, self.walls, self.evals = ([[] for _ in seeds] for _ in range(4))
+        self.diverged = np.zeros(n_runs, dtype=bool)
+        self.final_w, self.final_theta = np.zeros_like(learner.w), np.zeros_like(learner.theta)
+
+    def evaluate(self, r: int) -> None:
+        """Frozen evaluation of run r's target policy (it only reads learner.theta[r]). Its random stream
+        depends on the run and the behaviour episode only, not on earlier evaluations."""
+        config, theta, episode = self.config, self.learner.theta[r], int(self.finished[r])
+        if np.isfinite(theta).all():
+            rng = np.random.default_rng([eval_seed(self.seeds[r]), episode])
+            row = config.evaluate(self.features, self.learner.policy, theta, rng)
+        else:
+            if not self.diverged[r]:
+                warnings.warn(f"run with seed {self.seeds[r]} diverged by episode {episode}", stacklevel=4)
+            self.diverged[r] = True
+            row = dict.fromkeys(config.evaluate_columns, math.nan)
+        self.evals[r].append({"behaviour_episode": episode, "env_steps": int(self.steps_done[r]), **row})
+
+    def episode_ended(self, r: int) -> None:
+        """Log run r's finished behaviour episode; evaluate every eval_every; keep its parameters at the end."""
+        self.returns[r].append(float(self.episode_return[r]))
+        self.lengths[r].append(int(self.episode_length[r]))
+        self.walls[r].append(time.perf_counter() - self.start)
+        self.finished[r] += 1
+        self.steps_done[r] += self.episode_length[r]
+        if self.finished[r] % self.config.eval_every == 0:
+            self.evaluate(r)
+        if self.finished[r] == self.config.episodes:  # the run is over; the others go on
+            self.final_w[r], self.final_theta[r] = self.learner.w[r], self.learner.theta[r]
+
+    def final(self, r: int) -> tuple[np.ndarray, np.ndarray]:
+        return self.final_w[r], self.final_theta[r]
+
+
 @dataclass(frozen=True)
 class _OffPolicyControlConfig:
     """Fields and training shared by the Mountain Car and Pendulum configs (defaults: see each field).
@@ -248,85 +298,72 @@ class _OffPolicyControlConfig:
         streams = [np.random.SeedSequence(seed).spawn(2) for seed in seeds]
         start_rngs = [np.random.default_rng(s[0]) for s in streams]
         action_rngs = [np.random.default_rng(s[1]) for s in streams]
-        start = time.perf_counter()
-
-        finished = np.zeros(n_runs, dtype=np.int64)  # behaviour episodes finished per run
-        steps_done = np.zeros(n_runs, dtype=np.int64)  # behaviour steps of those episodes
-        episode_return, episode_length = np.zeros(n_runs), np.zeros(n_runs, dtype=np.int64)
-        returns, lengths, walls, evals = ([[] for _ in seeds] for _ in range(4))
-        diverged = np.zeros(n_runs, dtype=bool)
-        final_w, final_theta = np.zeros_like(learner.w), np.zeros_like(learner.theta)
-
-        def evaluate(r: int) -> None:
-            """Frozen evaluation of run r's target policy (it only reads learner.theta[r]). Its random stream
-            depends on the run and the behaviour episode only, not on earlier evaluations."""
-            theta, episode = learner.theta[r], int(finished[r])
-            if np.isfinite(theta).all():
-                rng = np.random.default_rng([eval_seed(seeds[r]), episode])
-                row = self.evaluate(features, learner.policy, theta, rng)
-            else:
-                if not diverged[r]:
-                    warnings.warn(f"run with seed {seeds[r]} diverged by episode {episode}", stacklevel=3)
-                diverged[r] = True
-                row = dict.fromkeys(self.evaluate_columns, math.nan)
-            evals[r].append({"behaviour_episode": episode, "env_steps": int(steps_done[r]), **row})
-
+        runs = _Runs(self, seeds, learner, features, time.perf_counter())
         for r in range(n_runs):
-            evaluate(r)
+            runs.evaluate(r)
         bar = tqdm(total=self.episodes, disable=not progress, desc="behaviour episodes")
         obs, first = env.reset(start_rngs), np.ones(n_runs, dtype=bool)
         with np.errstate(over="ignore", invalid="ignore"):
-            while (finished < self.episodes).any():
-                # 1. a block of behaviour data (it does not depend on the learner), tile-coded at once
-                draws = [self.behaviour(rng, BLOCK_STEPS) for rng in action_rngs]
-                actions = np.stack([a for a, _ in draws], axis=1)
-                b_prob = np.array([p for _, p in draws])
-                block = {key: [] for key in ("obs", "next_obs", "reward", "terminated", "done", "first")}
-                for t in range(BLOCK_STEPS):
-                    next_obs, reward, terminated, truncated = env.step(actions[t])
-                    done = terminated | truncated
-                    for key, value in zip(
-                        block, (obs, next_obs, reward, terminated, done, first), strict=True
-                    ):
-                        block[key].append(value)
-                    obs = env.reset(start_rngs, done) if done.any() else next_obs
-                    first = done
-                shape = (BLOCK_STEPS, n_runs, features.n_features)
-                phi = features(np.concatenate(block["obs"])).reshape(shape)
-                phi_next = features(np.concatenate(block["next_obs"])).reshape(shape)
-                phi_next *= ~np.array(block["terminated"])[
-                    ..., None
-                ]  # phi(terminal) = 0; truncation bootstraps
-
-                # 2. learn from it step by step; a run is evaluated when it completes eval_every episodes
-                for t in range(BLOCK_STEPS):
-                    learner.step(
-                        phi[t], actions[t], block["reward"][t], phi_next[t], block["first"][t], b_prob
-                    )
-                    done = block["done"][t]
-                    episode_return += block["reward"][t]
-                    episode_length += 1
-                    for r in np.flatnonzero(done & (finished < self.episodes)).tolist():
-                        returns[r].append(float(episode_return[r]))
-                        lengths[r].append(int(episode_length[r]))
-                        walls[r].append(time.perf_counter() - start)
-                        finished[r] += 1
-                        steps_done[r] += episode_length[r]
-                        if finished[r] % self.eval_every == 0:
-                            evaluate(r)
-                        if finished[r] == self.episodes:  # the run is over; the others go on
-                            final_w[r], final_theta[r] = learner.w[r], learner.theta[r]
-                    episode_return[done], episode_length[done] = 0.0, 0
-                    if (finished >= self.episodes).all():
-                        break
-                bar.update(int(finished.min()) - bar.n)
+            while (runs.finished < self.episodes).any():
+                block, obs, first = self._behaviour_block(env, obs, first, start_rngs, action_rngs, features)
+                self._learn_block(learner, block, runs)
+                bar.update(int(runs.finished.min()) - bar.n)
         bar.close()
-        wall = time.perf_counter() - start
+        wall = time.perf_counter() - runs.start
         results = [
-            self._result(returns[r], lengths[r], walls[r], evals[r], wall, final_w[r], final_theta[r])
+            self._result(runs.returns[r], runs.lengths[r], runs.walls[r], runs.evals[r], wall, *runs.final(r))
             for r in range(n_runs)
         ]
-        return Trained(results, final_w, final_theta, learner.policy, features)
+        return Trained(results, runs.final_w, runs.final_theta, learner.policy, features)
+
+    def _behaviour_block(
+        self, env, obs, first, start_rngs, action_rngs, features
+    ) -> tuple[dict, object, object]:
+        """1. A block of behaviour data (it does not depend on the learner), tile-coded at once. Returns the block
+        (``phi``, ``phi_next`` with phi(terminal) = 0, actions, behaviour probabilities, rewards, ends) and the
+        envs' observation and first-step flags after it."""
+        draws = [self.behaviour(rng, BLOCK_STEPS) for rng in action_rngs]
+        block = {key: [] for key in ("obs", "next_obs", "reward", "terminated", "done", "first")}
+        block["actions"] = np.stack([a for a, _ in draws], axis=1)
+        block["b_prob"] = np.array([p for _, p in draws])
+        for t in range(BLOCK_STEPS):
+            next_obs, reward, terminated, truncated = env.step(block["actions"][t])
+            done = terminated | truncated
+            for key, value in zip(
+                ("obs", "next_obs", "reward", "terminated", "done", "first"),
+                (obs, next_obs, reward, terminated, done, first),
+                strict=True,
+            ):
+                block[key].append(value)
+            obs = env.reset(start_rngs, done) if done.any() else next_obs
+            first = done
+        shape = (BLOCK_STEPS, len(action_rngs), features.n_features)
+        block["phi"] = features(np.concatenate(block["obs"])).reshape(shape)
+        block["phi_next"] = features(np.concatenate(block["next_obs"])).reshape(shape)
+        block["phi_next"] *= ~np.array(block["terminated"])[
+            ..., None
+        ]  # phi(terminal) = 0; truncation bootstraps
+        return block, obs, first
+
+    def _learn_block(self, learner, block: dict, runs: _Runs) -> None:
+        """2. Learn from a block step by step; a run is evaluated when it completes eval_every episodes."""
+        for t in range(BLOCK_STEPS):
+            learner.step(
+                block["phi"][t],
+                block["actions"][t],
+                block["reward"][t],
+                block["phi_next"][t],
+                block["first"][t],
+                block["b_prob"],
+            )
+            done = block["done"][t]
+            runs.episode_return += block["reward"][t]
+            runs.episode_length += 1
+            for r in np.flatnonzero(done & (runs.finished < self.episodes)).tolist():
+                runs.episode_ended(r)
+            runs.episode_return[done], runs.episode_length[done] = 0.0, 0
+            if (runs.finished >= self.episodes).all():
+                break
 
     def _result(
         self, returns, lengths, walls, evals, wall: float, w: np.ndarray, theta: np.ndarray
