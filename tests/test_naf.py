@@ -138,5 +138,7 @@ def test_run_is_deterministic():
 def test_config_validation():
     with pytest.raises(ValueError, match=r"NAFConfig.learning_rate must be in \(0.0, inf\), got -1"):
         NAFConfig(learning_rate=-1)
-    with pytest.raises(ValueError, match="NAFConfig\\.env_id='MountainCar-v0': the action space must be a 1-D Box"):
+    with pytest.raises(
+        ValueError, match="NAFConfig\\.env_id='MountainCar-v0': the action space must be a 1-D Box"
+    ):
         NAFConfig(env_id="MountainCar-v0")
