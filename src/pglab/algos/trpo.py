@@ -45,20 +45,11 @@ import torch.nn.functional as F
 from torch import nn
 from torch.nn.utils import parameters_to_vector, vector_to_parameters
 
-import pglab  # noqa: F401  (registers the pglab environments)
-from pglab.algos.ddpg import (
-    QNetwork,
-    ReplayBuffer,
-    adam,
-    check_box_env,
-    eval_frame,
-    evaluate,
-    hard_copy,
-    obs_tensor,
-    polyak_update,
-    run_summary,
-)
-from pglab.algos.ppo import make_env
+from pglab.algos.common.env import check_env_spaces, make_env
+from pglab.algos.common.evaluation import eval_frame, eval_row, evaluate, summarize_evals
+from pglab.algos.common.gae import compute_gae
+from pglab.algos.common.replay import ReplayBuffer
+from pglab.algos.common.torch_nets import QNetwork, adam, hard_copy, obs_tensor, polyak_update
 from pglab.results import RunResult, episodes_frame
 from pglab.seeding import seed_everything
 from pglab.validation import check_choice, check_env_kwargs, check_int, check_real, check_widths
@@ -102,7 +93,7 @@ class TRPOConfig:
     """Adam step size of the value function (sb3-contrib default)."""
     batch_size: int = 128
     """Minibatch size of the value-function updates (sb3-contrib default)."""
-    net_arch: tuple = (64, 64)
+    hidden_sizes: tuple = (64, 64)
     """Hidden widths of the policy mean and of the value MLP, tanh (SB3 MlpPolicy default)."""
     log_std_init: float = 0.0
     """Initial log-std of the Gaussian policy (SB3 default)."""
@@ -115,8 +106,6 @@ class TRPOConfig:
 
     def __post_init__(self) -> None:
         owner = type(self).__name__
-        if not isinstance(self.env_id, str) or not self.env_id:
-            raise TypeError(f"{owner}.env_id must be a non-empty gymnasium id string, got {self.env_id!r}")
         check_env_kwargs(owner, self.env_kwargs)
         for name, low in [
             ("total_timesteps", 1),
@@ -144,14 +133,10 @@ class TRPOConfig:
         )
         check_real(owner, "learning_rate", self.learning_rate, 0.0, low_open=True)
         check_real(owner, "log_std_init", self.log_std_init)
-        check_widths(owner, "net_arch", self.net_arch)
+        check_widths(owner, "hidden_sizes", self.hidden_sizes)
         if not isinstance(self.normalize_advantage, bool):
             raise TypeError(f"{owner}.normalize_advantage must be a bool, got {self.normalize_advantage!r}")
-        env = make_env(self.env_id, self.env_kwargs)
-        try:
-            check_box_env(owner, env)
-        finally:
-            env.close()
+        check_env_spaces(owner, self.env_id, self.env_kwargs, discrete_actions=False, unbounded_actions=False)
 
     label: ClassVar[str] = "TRPO"
 
@@ -167,7 +152,7 @@ class QPropConfig(TRPOConfig):
     eta: str = "conservative"
     """Control-variate weight: ``zero`` (= TRPO), ``one``, ``conservative`` or ``aggressive`` (Q-Prop paper;
     conservative is its headline variant)."""
-    critic_net_arch: tuple = (100, 100)
+    critic_hidden_sizes: tuple = (100, 100)
     """Hidden widths of the ReLU critic Q_w(s, a) on [s, a] (pglab's choice)."""
     critic_learning_rate: float = 1e-3
     """Adam step size of the critic (rllab++ ``qf_learning_rate``)."""
@@ -189,7 +174,7 @@ class QPropConfig(TRPOConfig):
         super().__post_init__()
         owner = type(self).__name__
         check_choice(owner, "eta", self.eta, ETAS)
-        check_widths(owner, "critic_net_arch", self.critic_net_arch)
+        check_widths(owner, "critic_hidden_sizes", self.critic_hidden_sizes)
         check_real(owner, "critic_learning_rate", self.critic_learning_rate, 0.0, low_open=True)
         check_int(owner, "critic_batch_size", self.critic_batch_size, 1)
         check_real(owner, "critic_tau", self.critic_tau, 0.0, 1.0, low_open=True)
@@ -218,10 +203,10 @@ class GaussianPolicy(nn.Module):
     """pi_theta(a|s) = N(mu_theta(s), diag(exp(log_std))^2), log_std a free parameter vector."""
 
     def __init__(
-        self, obs_dim: int, act_dim: int, net_arch: tuple[int, ...], log_std_init: float = 0.0
+        self, obs_dim: int, act_dim: int, hidden_sizes: tuple[int, ...], log_std_init: float = 0.0
     ) -> None:
         super().__init__()
-        self.mean = tanh_mlp((obs_dim, *net_arch, act_dim), output_gain=0.01)
+        self.mean = tanh_mlp((obs_dim, *hidden_sizes, act_dim), output_gain=0.01)
         self.log_std = nn.Parameter(torch.full((act_dim,), float(log_std_init)))
 
     def distribution(self, obs: torch.Tensor) -> torch.distributions.Normal:
@@ -324,30 +309,6 @@ def trust_region_step(
     }
 
 
-def gae(
-    rewards: np.ndarray,
-    values: np.ndarray,
-    next_values: np.ndarray,
-    terminated: np.ndarray,
-    episode_end: np.ndarray,
-    gamma: float,
-    lam: float,
-) -> tuple[np.ndarray, np.ndarray]:
-    """GAE(lambda) advantages and lambda-returns of one rollout (arrays of shape (T,)).
-
-    delta_t = r_t + gamma (1 - terminated_t) V(s_{t+1}) - V(s_t) with V(s_{t+1}) of the real next state (a
-    time-limit truncation bootstraps); A_t = delta_t + gamma lambda (1 - end_t) A_{t+1}, where end_t marks the last
-    step of an episode (terminated or truncated) and the rollout's last step continues into V(s_T) only via delta.
-    """
-    deltas = rewards + gamma * (1.0 - terminated) * next_values - values
-    advantages = np.zeros_like(deltas)
-    running = 0.0
-    for t in reversed(range(len(deltas))):
-        running = deltas[t] + gamma * lam * (1.0 - episode_end[t]) * running
-        advantages[t] = running
-    return advantages, advantages + values
-
-
 # ---------------------------------------------------------------------------------------------------------
 # Q-Prop: the control variate and its surrogate
 
@@ -434,7 +395,7 @@ class QPropCritic:
 
     def __init__(self, cfg: QPropConfig, obs_dim: int, act_dim: int, seed: int) -> None:
         self.cfg = cfg
-        self.q = QNetwork(obs_dim, act_dim, cfg.critic_net_arch)
+        self.q = QNetwork(obs_dim, act_dim, cfg.critic_hidden_sizes)
         self.q_target = hard_copy(self.q)
         self.opt = adam(self.q.parameters(), cfg.critic_learning_rate)
         self.buffer = ReplayBuffer(cfg.replay_size, obs_dim, act_dim)
@@ -484,6 +445,95 @@ def value_update(vf: nn.Module, opt: torch.optim.Optimizer, obs, returns, cfg: T
     return float(np.mean(losses)) if losses else float("nan")
 
 
+class EpisodeLog:
+    """The training env's current episode and the log of finished ones (return, length, wall-clock)."""
+
+    def __init__(self, env, seed: int, start: float) -> None:
+        self.env, self.start = env, start
+        self.obs, _ = env.reset(seed=seed)
+        self.episode_return, self.episode_length = 0.0, 0
+        self.log: dict[str, list] = {"return": [], "length": [], "wall_s": []}
+
+    def step(self, action: np.ndarray) -> tuple:
+        """Step the env with ``action``; on an episode end log it and reset. Returns the step's transition."""
+        obs = self.obs
+        next_obs, reward, terminated, truncated, _ = self.env.step(action)
+        self.episode_return, self.episode_length = (
+            self.episode_return + float(reward),
+            self.episode_length + 1,
+        )
+        if terminated or truncated:
+            self.log["return"].append(self.episode_return)
+            self.log["length"].append(self.episode_length)
+            self.log["wall_s"].append(time.perf_counter() - self.start)
+            self.obs, _ = self.env.reset()
+            self.episode_return, self.episode_length = 0.0, 0
+        else:
+            self.obs = next_obs
+        return obs, reward, next_obs, terminated, truncated
+
+
+def rollout_buffer(T: int, obs_dim: int, act_dim: int) -> dict[str, np.ndarray]:
+    """float32 arrays for one batch of ``T`` steps (``end`` marks an episode's last step)."""
+    return {
+        "obs": np.zeros((T, obs_dim), np.float32),
+        "next_obs": np.zeros((T, obs_dim), np.float32),
+        "actions": np.zeros((T, act_dim), np.float32),
+        "rewards": np.zeros(T, np.float32),
+        "terminated": np.zeros(T, np.float32),
+        "end": np.zeros(T, np.float32),
+    }
+
+
+def collect_batch(policy: GaussianPolicy, episodes: EpisodeLog, buf: dict, rng, critic, low, high) -> None:
+    """ROLLOUT: ``T`` steps of the Gaussian policy (noise from ``rng``), actions clipped only on the way to the
+    env; every transition also goes to the Q-Prop critic's replay buffer."""
+    std = policy.log_std.detach().exp().numpy()
+    act_dim = buf["actions"].shape[1]
+    for t in range(len(buf["rewards"])):
+        with torch.no_grad():
+            mean = policy.mean(obs_tensor(episodes.obs)).numpy()
+        action = (mean + std * rng.standard_normal(act_dim)).astype(np.float32)
+        obs, reward, next_obs, terminated, truncated = episodes.step(np.clip(action, low, high))
+        buf["obs"][t], buf["actions"][t], buf["rewards"][t], buf["next_obs"][t] = (
+            obs,
+            action,
+            reward,
+            next_obs,
+        )
+        buf["terminated"][t], buf["end"][t] = terminated, terminated or truncated
+        if critic is not None:
+            critic.buffer.add(obs, action, reward, next_obs, terminated)
+
+
+def update(policy, vf, vf_opt, critic, buf: dict, cfg: TRPOConfig, rng) -> dict[str, float]:
+    """One batch's learning: GAE(lambda) advantages from V of the real next states, the Q-Prop critic's fit
+    (before the policy step, rllab++ order), one trust-region step, then the value regression."""
+    obs_t, next_obs_t = torch.from_numpy(buf["obs"]), torch.from_numpy(buf["next_obs"])
+    with torch.no_grad():
+        values, next_values = vf(obs_t)[:, 0].numpy(), vf(next_obs_t)[:, 0].numpy()
+    advantages, returns = compute_gae(
+        buf["rewards"], values, next_values, buf["terminated"], buf["end"], cfg.gamma, cfg.gae_lambda
+    )
+    stats: dict[str, float] = {}
+    if critic is not None:
+        stats["critic_loss"] = critic.fit(policy, len(buf["rewards"]), cfg.gamma)
+    use_cv = critic is not None and critic.trained
+    surrogate, kl, info = policy_surrogates(
+        policy,
+        obs_t,
+        torch.from_numpy(buf["actions"]),
+        torch.from_numpy(advantages),
+        cfg.normalize_advantage,
+        critic.q if use_cv else None,
+        cfg.eta if use_cv else "zero",
+    )
+    stats.update(info)
+    stats.update(trust_region_step(policy, surrogate, kl, cfg))
+    stats["value_loss"] = value_update(vf, vf_opt, obs_t, torch.from_numpy(returns), cfg, rng)
+    return stats
+
+
 def train(cfg: TRPOConfig, seed: int, progress: bool = False) -> RunResult:
     """Train TRPO (or Q-Prop, for a :class:`QPropConfig`) for ``cfg.total_timesteps`` env steps with ``seed``.
 
@@ -494,8 +544,8 @@ def train(cfg: TRPOConfig, seed: int, progress: bool = False) -> RunResult:
     env, eval_env = make_env(cfg.env_id, cfg.env_kwargs), make_env(cfg.env_id, cfg.env_kwargs)
     obs_dim, act_dim = env.observation_space.shape[0], env.action_space.shape[0]
     low, high = env.action_space.low, env.action_space.high
-    policy = GaussianPolicy(obs_dim, act_dim, cfg.net_arch, cfg.log_std_init)
-    vf = tanh_mlp((obs_dim, *cfg.net_arch, 1), output_gain=1.0)
+    policy = GaussianPolicy(obs_dim, act_dim, cfg.hidden_sizes, cfg.log_std_init)
+    vf = tanh_mlp((obs_dim, *cfg.hidden_sizes, 1), output_gain=1.0)
     vf_opt = torch.optim.Adam(vf.parameters(), lr=cfg.learning_rate, foreach=True)
     critic = QPropCritic(cfg, obs_dim, act_dim, seed) if isinstance(cfg, QPropConfig) else None
 
@@ -503,34 +553,18 @@ def train(cfg: TRPOConfig, seed: int, progress: bool = False) -> RunResult:
         with torch.no_grad():
             return np.clip(policy.mean(obs_tensor(o)).numpy(), low, high)
 
-    log: dict[str, list] = {"return": [], "length": [], "wall_s": []}
     eval_rows: list[dict] = []
     updates: list[dict] = []
     start = time.perf_counter()
 
     def evaluate_now(t: int) -> None:
         returns, _ = evaluate(greedy_env_action, eval_env, seed, cfg.eval_episodes)
-        eval_rows.append(
-            {
-                "env_steps": t,
-                "eval_return": float(np.mean(returns)),
-                "eval_std": float(np.std(returns)),
-                "wall_s": time.perf_counter() - start,
-            }
-        )
+        eval_rows.append(eval_row(returns, t, time.perf_counter() - start))
 
     evaluate_now(0)
-    T = cfg.n_steps
-    buf = {
-        "obs": np.zeros((T, obs_dim), np.float32),
-        "next_obs": np.zeros((T, obs_dim), np.float32),
-        "actions": np.zeros((T, act_dim), np.float32),
-        "rewards": np.zeros(T, np.float32),
-        "terminated": np.zeros(T, np.float32),
-        "end": np.zeros(T, np.float32),
-    }
-    obs, _ = env.reset(seed=seed)
-    episode_return, episode_length, env_steps = 0.0, 0, 0
+    T, env_steps = cfg.n_steps, 0
+    buf = rollout_buffer(T, obs_dim, act_dim)
+    episodes = EpisodeLog(env, seed, start)
     n_iterations = -(-cfg.total_timesteps // T)
     iterations = range(n_iterations)
     if progress:
@@ -538,83 +572,25 @@ def train(cfg: TRPOConfig, seed: int, progress: bool = False) -> RunResult:
 
         iterations = tqdm(iterations, desc=f"{cfg.label} seed {seed}", unit="batch")
     for iteration in iterations:
-        # ROLLOUT: T steps of the Gaussian policy (noise from rng), actions clipped only on the way to the env
-        std = policy.log_std.detach().exp().numpy()
-        for t in range(T):
-            with torch.no_grad():
-                mean = policy.mean(obs_tensor(obs)).numpy()
-            action = (mean + std * rng.standard_normal(act_dim)).astype(np.float32)
-            next_obs, reward, terminated, truncated, _ = env.step(np.clip(action, low, high))
-            buf["obs"][t], buf["actions"][t], buf["rewards"][t], buf["next_obs"][t] = (
-                obs,
-                action,
-                reward,
-                next_obs,
-            )
-            buf["terminated"][t], buf["end"][t] = terminated, terminated or truncated
-            if critic is not None:
-                critic.buffer.add(obs, action, reward, next_obs, terminated)
-            episode_return, episode_length = episode_return + float(reward), episode_length + 1
-            if terminated or truncated:
-                log["return"].append(episode_return)
-                log["length"].append(episode_length)
-                log["wall_s"].append(time.perf_counter() - start)
-                obs, _ = env.reset()
-                episode_return, episode_length = 0.0, 0
-            else:
-                obs = next_obs
+        collect_batch(policy, episodes, buf, rng, critic, low, high)
         env_steps += T
-
-        # ADVANTAGES: GAE(lambda) with V of the real next states
-        obs_t, next_obs_t = torch.from_numpy(buf["obs"]), torch.from_numpy(buf["next_obs"])
-        with torch.no_grad():
-            values, next_values = vf(obs_t)[:, 0].numpy(), vf(next_obs_t)[:, 0].numpy()
-        advantages, returns = gae(
-            buf["rewards"], values, next_values, buf["terminated"], buf["end"], cfg.gamma, cfg.gae_lambda
-        )
-
-        # CRITIC (Q-Prop): fit Q_w on the replay buffer before the policy step (rllab++ order)
-        stats: dict[str, float] = {}
-        if critic is not None:
-            stats["critic_loss"] = critic.fit(policy, T, cfg.gamma)
-        use_cv = critic is not None and critic.trained
-
-        # POLICY: one trust-region step on the TRPO or Q-Prop surrogate
-        surrogate, kl, info = policy_surrogates(
-            policy,
-            obs_t,
-            torch.from_numpy(buf["actions"]),
-            torch.from_numpy(advantages),
-            cfg.normalize_advantage,
-            critic.q if use_cv else None,
-            cfg.eta if use_cv else "zero",
-        )
-        stats.update(info)
-        stats.update(trust_region_step(policy, surrogate, kl, cfg))
-
-        # VALUE FUNCTION: minibatch regression on the lambda-returns
-        stats["value_loss"] = value_update(vf, vf_opt, obs_t, torch.from_numpy(returns), cfg, rng)
+        stats = update(policy, vf, vf_opt, critic, buf, cfg, rng)
         if not all(math.isfinite(p) for p in parameters_to_vector(policy.parameters()).tolist()):
             raise FloatingPointError(
                 f"{cfg.label} seed {seed}: non-finite policy after update {iteration}: {stats}"
             )
-        updates.append(
-            {
-                "update": iteration,
-                "env_steps": env_steps,
-                **stats,
-                "std": policy.log_std.detach().exp().mean().item(),
-            }
-        )
+        std = policy.log_std.detach().exp().mean().item()
+        updates.append({"update": iteration, "env_steps": env_steps, **stats, "std": std})
         if env_steps // cfg.eval_every > (env_steps - T) // cfg.eval_every or iteration == n_iterations - 1:
             evaluate_now(env_steps)
     train_wall_s = time.perf_counter() - start
     env.close()
     eval_env.close()
+    log = episodes.log
     return RunResult(
         episodes=episodes_frame(log["return"], log["length"], log["wall_s"]),
         tables={"eval": eval_frame(eval_rows), "updates": pd.DataFrame(updates)},
-        scalars=run_summary(eval_rows, train_wall_s, env_steps),
+        scalars=summarize_evals(eval_rows, train_wall_s, env_steps),
     )
 
 
