@@ -34,7 +34,7 @@
 # needs no step sizes), and the Imani policies are scored by their exact values.
 
 # %% tags=["parameters"]
-from pglab.experiment import figure_dir, scaled
+from pglab.experiment import scaled
 
 N_RUNS = scaled(smoke=4, default=30, paper=30)  # runs per corridor / Imani variant (reference §5: >= 30)
 WORKERS = scaled(smoke=1, default=None, paper=None)  # sweep processes (None: PGLAB_WORKERS or all cores);
@@ -50,9 +50,11 @@ THETA_TRACE_EVERY = scaled(smoke=500, default=5_000, paper=10_000)
 IMANI_STEPS = scaled(smoke=4_000, default=40_000, paper=40_000)  # 2 steps per behaviour episode
 IMANI_TRACE_EVERY = scaled(smoke=200, default=500, paper=500)
 IMANI_ALPHA, IMANI_BETA = 1e-2, 1e-2  # Imani step sizes (RECON: chosen here; the original swept them)
-CONTROL_RUNS = scaled(smoke=2, default=6, paper=30)  # Mountain Car / Pendulum runs per variant
-MC_EPISODES = scaled(smoke=2, default=100, paper=1_000)  # behaviour episodes (<= 5000 steps each) per run
-MC_EVAL_EVERY = scaled(smoke=1, default=10, paper=100)  # deck: evaluate every 100 episodes (paper scale)
+SEED0 = 100  # every learning run uses seeds SEED0, SEED0 + 1, ...; step sizes were chosen on seeds < 100
+CONTROL_RUNS = scaled(smoke=2, default=10, paper=30)  # Mountain Car / Pendulum runs per variant
+FAILED_RUNS = scaled(smoke=1, default=3, paper=10)  # runs of the Pendulum variants that failed in tuning
+MC_EPISODES = scaled(smoke=2, default=50, paper=1_000)  # behaviour episodes (<= 5000 steps each) per run
+MC_EVAL_EVERY = scaled(smoke=1, default=5, paper=100)  # deck: evaluate every 100 episodes (paper scale)
 PENDULUM_EPISODES = scaled(smoke=4, default=2_000, paper=2_000)  # 200-step behaviour episodes per run
 PENDULUM_EVAL_EVERY = scaled(smoke=2, default=100, paper=100)
 LAMBDA_GRID = scaled(
@@ -68,16 +70,18 @@ EPSILONS = scaled(
 BIAS_GAMMAS = (1.0, 0.99, 0.9)  # the bound γε/(1-γ)² is infinite at γ = 1, so γ < 1 is shown too
 
 # %%
+from dataclasses import replace
+
 import numpy as np
 import pandas as pd
 from IPython.display import display
 
 from pglab.algos.offpolicy import GACConfig, OffPACConfig, QLearningConfig
 from pglab.algos.offpolicy_control import figure5_configs, figure6_configs
-from pglab.claims import Claims
 from pglab.analysis.gac_offpolicy_000 import (
     ABSORBED,
     Panel,
+    bias_boundary_lambda,
     bias_vs_epsilon,
     corridor_optimum,
     corridor_pr_right,
@@ -90,17 +94,88 @@ from pglab.analysis.gac_offpolicy_000 import (
     lambda_colors,
     loglog_slope,
     median_curves,
+    tail_means,
+    theta_run_values,
     theta_two_theta_frame,
     theta_two_theta_summary,
 )
+from pglab.notebook import markdown, start_notebook
 from pglab.plots import learning_curve
+from pglab.stats import Equivalence, Ordering, Threshold, all_of, runs_of
 from pglab.sweep import run_sweep
 
-NOTEBOOK = "gac_offpolicy_000"
-out = figure_dir(NOTEBOOK)
-claims = Claims(NOTEBOOK)
+nb = start_notebook("gac_offpolicy_000")
+out, claims = nb.out, nb.claims
 P_STAR, V_STAR = corridor_optimum()  # argmax v(S0) = 2 - sqrt(2), v* = -11.657
-SEEDS = list(range(N_RUNS))
+SEEDS = list(range(SEED0, SEED0 + N_RUNS))
+CONTROL_SEEDS = list(range(SEED0, SEED0 + CONTROL_RUNS))
+
+# %% [markdown]
+# ## The claims, declared before any run
+# Each empirical statement of the deck is decided by a rule of `pglab.stats` over per-run values (the mean of
+# the last 10% of each run's snapshots or evaluations), with a 95% BCa bootstrap interval over runs. The
+# thresholds and margins come from the deck's own numbers or the task, never from a measurement:
+# "≈ 0.6" is read to the deck's one decimal, [0.55, 0.65]; Mountain Car's is gymnasium's 200-step episode
+# limit; Pendulum's the −200 per 200 steps of rl-zoo's solved band (as in `continuous_control_003`). Exact
+# identities of the reconstructed algorithm (the exact harness) are `check`s, listed where they are measured.
+#
+# **Seeds.** The step sizes of Mountain Car were chosen on seeds 0–1 (15-episode sweeps, documented in
+# `pglab.algos.offpolicy_control`), those of Pendulum and the Imani example on single runs at low seeds, the
+# corridor's come from the reference notes; every run below uses seeds from 100 on, disjoint from all of them.
+
+# %%
+PLAIN_06 = Equivalence(0.05, "the deck's '≈ 0.6' to its one decimal: [0.55, 0.65]", statistic="mean")
+ABOVE_06 = Threshold(0.65, "upper end of the deck's '≈ 0.6' to one decimal", above=True)
+OPTIMAL = 0.99  # π(a1|s) = 1 is optimal on θ→2θ; 0.99 counts as reached (one rule for both variants)
+CRITIC_CAP = 2.0  # log10 |w| = 2: ten times the largest possible |V| = r_max / (1 − γ) = 10 on θ→2θ
+CONTROL_LABELS = {"offpac": "Off-PAC", "gac_0.5": "GAC(λ=0.5)", "gac_0.9": "GAC(λ=0.9)"}  # F5 / F6 variants
+PLANNED = {  # id: (source, statement, rule or rules)
+    "corridor_lambda_near_one": ("seed 000 (short corridor: λ ≈ 1 still learns the optimum ≈ 0.6)",
+        "GAC(λ = 0.9) and GAC(λ = 0.95) learn Pr(right) ≈ 0.6 from uniform-random behaviour", PLAIN_06),
+    "corridor_strong_bias_below_0.8": ("seed 000 (large biased solution for λ < 0.8)",
+        "online GAC(λ = 0) and GAC(λ = 0.5) end above the '≈ 0.6' of λ ≈ 1", ABOVE_06),
+    "corridor_offpac_biased": ("seed 000 (Off-PAC can have bias); reference §4.2",
+        "Off-PAC(λ = 0) ends above the '≈ 0.6' of GAC(λ ≈ 1) (driven towards p = 1)", ABOVE_06),
+    "theta_offpac_gtd_fails": ("seed 000 (θ→2θ: Off-PAC (λ = 0) fails); reference §4.3",
+        "Off-PAC(λ = 0) with a GTD critic does not reach the optimal policy",
+        Threshold(OPTIMAL, "π(a1|s) = 1 is optimal; 0.99 counts as reached", above=False)),
+    "theta_offpac_td_diverges": ("seed 000 (θ→2θ, the deck's TD-critic Off-PAC); reference §4.3",
+        "with the deck's plain TD(0) critic, Off-PAC's critic diverges",
+        Threshold(CRITIC_CAP, "log10 of 10 × the largest possible |V| = 10", above=True)),
+    "theta_gac_succeeds": ("seed 000 (θ→2θ: GAC with λ ≈ 1 learns the optimum)",
+        "GAC(λ = 0.9) reaches the optimal policy (a1 in both states) with a bounded critic",
+        (Threshold(OPTIMAL, "π(a1|s) = 1 is optimal; 0.99 counts as reached"),
+         Threshold(CRITIC_CAP, "log10 of 10 × the largest possible |V| = 10", above=False))),
+    "imani_offpac_vs_gac": ("seed 000 (Off-PAC can be biased); Imani, Graves & White 2018",
+        "on the Imani counterexample GAC(0.9)'s target policy beats both Off-PACs and is near the optimum 2",
+        (Ordering(), Threshold(1.5, "midway between the optimum 2 and a1-everywhere's 1 (Imani et al.)"))),
+    "mc_behaviour_rarely_reaches_goal": ("seed 000 (Mountain Car: uniform-random behaviour needs > 5000 steps)",
+        "the uniform-random behaviour policy reaches the goal within 5000 steps in fewer than half its episodes",
+        Threshold(0.5, "deck: a uniform-random episode needs more than 5000 steps", above=False)),
+    **{f"mc_learns_{tag}": ("seed 000 (Mountain Car example); reference §5 F5",
+        f"the target policy of {label} learned from uniform-random data reaches the goal within 200 steps",
+        Threshold(200, "MountainCar-v0's 200-step episode limit (gymnasium)", above=False))
+       for tag, label in CONTROL_LABELS.items()},
+    **{f"pendulum_stands_{tag}": ("seed 000 (Pendulum: the goal is to make the pendulum stand)",
+        f"the Gaussian target policy of {label} learned from uniform torques swings the pendulum up and holds it",
+        Threshold(-200, "Pendulum-v1 solved: top of rl-zoo's −150 … −200 band (continuous_control.md §2.1)"))
+       for tag, label in CONTROL_LABELS.items() if tag != "gac_0.9"},
+}  # fmt: skip
+
+
+# %%
+def reproduce(claim_id: str, decision, measured=None, figure: str | None = None):
+    """Record the planned claim ``claim_id`` with the decision of its declared rule."""
+    source, statement, _ = PLANNED[claim_id]
+    return claims.reproduction(
+        claim_id, source=source, statement=statement, decision=decision, measured=measured, figure=figure
+    )
+
+
+def as_check(decision) -> bool | None:
+    """A check decided by an interval: holds if the interval is inside, fails if wholly outside, else None."""
+    return {"reproduced": True, "not reproduced": False}.get(decision.verdict)
+
 
 # %% [markdown]
 # ## The exact harness: GAC(λ = 1) follows the gradient of J_b
@@ -132,6 +207,7 @@ corridor_configs = {
     f"GAC(λ={lam:g})": GACConfig(lam=lam, critic="td", **corridor_budget) for lam in CORRIDOR_LAMBDAS
 }
 gac_corridor = run_sweep(corridor_configs, SEEDS, workers=WORKERS, desc="short corridor, GAC")
+nb.record_runs("F1 short corridor, GAC(λ)", gac_corridor)
 
 # %%
 offpac_configs = {
@@ -139,6 +215,7 @@ offpac_configs = {
     "Off-PAC(λ=0.9, GTD)": OffPACConfig(lam=0.9, critic="gtd", **corridor_budget),
 }
 offpac_corridor = run_sweep(offpac_configs, SEEDS, workers=WORKERS, desc="short corridor, Off-PAC")
+nb.record_runs("F1 short corridor, Off-PAC", offpac_corridor)
 corridor_configs.update(offpac_configs)
 lam_of = {f"GAC(λ={lam:g})": (lam, "gac") for lam in CORRIDOR_LAMBDAS}
 lam_of.update({"Off-PAC(λ=0, GTD)": (0.0, "offpac"), "Off-PAC(λ=0.9, GTD)": (0.9, "offpac")})
@@ -186,6 +263,7 @@ display(corridor_table.round(4))
 q_sweep = run_sweep(
     {"Q-learning (ε=0.1)": QLearningConfig(total_steps=Q_STEPS)}, SEEDS, workers=WORKERS, desc="Q-learning"
 )
+nb.record_runs("short corridor, Q-learning", q_sweep)
 q_final = q_sweep.scalars["final_pi_right_S0"]
 eps_greedy_values = {p: corridor_start_value(p) for p in (0.05, 0.95)}
 q_table = pd.DataFrame(
@@ -245,7 +323,9 @@ theta_configs = {
     "Off-PAC(λ=0, TD critic)": OffPACConfig(lam=0.0, critic="td", alpha=5e-4, beta=5e-4, **theta_budget),
     "GAC(λ=0.9, TD critic)": GACConfig(lam=0.9, critic="td", alpha=1e-4, beta=5e-4, **theta_budget),
 }
-theta_sweep = run_sweep(theta_configs, list(range(THETA_RUNS)), workers=WORKERS, desc="theta -> 2 theta")
+theta_seeds = list(range(SEED0, SEED0 + THETA_RUNS))
+theta_sweep = run_sweep(theta_configs, theta_seeds, workers=WORKERS, desc="theta -> 2 theta")
+nb.record_runs("F3 theta -> 2 theta", theta_sweep)
 theta_frame = theta_two_theta_frame(theta_sweep.table("trace"))
 median_curves(
     theta_frame,
@@ -289,6 +369,7 @@ imani_configs = {
     "GAC(λ=0.9)": GACConfig(lam=0.9, critic="td", **imani_budget),
 }
 imani_sweep = run_sweep(imani_configs, SEEDS, workers=WORKERS, desc="Imani counterexample")
+nb.record_runs("F4 Imani counterexample", imani_sweep)
 imani_values = imani_start_values(imani_sweep.table("trace"))
 learning_curve(
     imani_values,
@@ -314,13 +395,15 @@ display(imani_table.round(4))
 # actions uniformly at random and rarely reaches the goal within its 5000-step cap. The *target* policy is
 # evaluated with learning frozen (5 episodes sampled from π, capped at 1000 steps; a failure counts as 1000).
 # Off-PAC (λ = 0) against GAC(λ = 0.5) and GAC(λ = 0.9), each with the step sizes of the short sweep
-# documented in `pglab.algos.offpolicy_control` (a reconstruction: the deck gives none). The deck evaluates
-# every 100 behaviour episodes; at default scale this notebook trains 100 episodes and evaluates every 10
-# (the paper budget is 1000 episodes, every 100).
+# documented in `pglab.algos.offpolicy_control` (a reconstruction: the deck gives none; chosen on seeds 0–1,
+# evaluated here on seeds from 100). The deck evaluates every 100 behaviour episodes; at default scale this
+# notebook trains 50 episodes and evaluates every 5 (the target policies of the previous build's 100-episode
+# runs had settled after 30; the paper budget is 1000 episodes, every 100).
 
 # %%
 mc_configs = figure5_configs(behaviour_episodes=MC_EPISODES, eval_every=MC_EVAL_EVERY)
-mc_sweep = run_sweep(mc_configs, list(range(CONTROL_RUNS)), workers=WORKERS, desc="Mountain Car")
+mc_sweep = run_sweep(mc_configs, CONTROL_SEEDS, workers=WORKERS, desc="Mountain Car")
+nb.record_runs("F5 Mountain Car", mc_sweep)
 learning_curve(
     mc_sweep.table("eval"),
     out / "f5_mountain_car",
@@ -349,13 +432,25 @@ display(mc_table.round(3))
 # Pendulum-v1 (gymnasium dynamics), tile-coded (angle, angular velocity), linear Gaussian target policy
 # (μ = θ_μ·φ, σ = exp(θ_σ·φ)), uniform behaviour torques on [−2, 2] (ρ = 4 N(a; μ, σ²)), 200-step
 # episodes, γ = 0.9. Off-PAC (λ = 0) against GAC(λ = 0.5), with the step sizes documented in
-# `pglab.algos.offpolicy_control` (reconstruction; GAC(0.9) and γ = 0.99 did not learn there). The deck
-# gives no numbers: the target policy's return per 200-step episode starts near −1150 (θ = 0) and a
-# policy that swings the pendulum up and holds it scores roughly −150 to −250.
+# `pglab.algos.offpolicy_control` (reconstruction, chosen on single runs at low seeds). Two variants failed
+# in that tuning and are run again here on the evaluation seeds (fewer runs, `FAILED_RUNS`): GAC(λ = 0.9)
+# at GAC(0.5)'s step sizes, and Off-PAC with γ = 0.99. The deck gives no numbers; the claim uses the −200
+# of rl-zoo's "solved" band for Pendulum-v1.
 
 # %%
 pendulum_configs = figure6_configs(behaviour_episodes=PENDULUM_EPISODES, eval_every=PENDULUM_EVAL_EVERY)
-pendulum_sweep = run_sweep(pendulum_configs, list(range(CONTROL_RUNS)), workers=WORKERS, desc="Pendulum")
+pendulum_sweep = run_sweep(pendulum_configs, CONTROL_SEEDS, workers=WORKERS, desc="Pendulum")
+nb.record_runs("F6 Pendulum", pendulum_sweep)
+tuning_failures = {
+    "GAC(λ=0.9), failed in tuning": replace(pendulum_configs["GAC(λ=0.5)"], lam=0.9),
+    "Off-PAC γ=0.99, failed in tuning": replace(pendulum_configs["Off-PAC"], gamma=0.99),
+}
+failed_sweep = run_sweep(
+    tuning_failures, CONTROL_SEEDS[:FAILED_RUNS], workers=WORKERS, desc="Pendulum, failed"
+)
+nb.record_runs("F6 Pendulum, variants that failed in tuning", failed_sweep)
+
+# %%
 learning_curve(
     pendulum_sweep.table("eval"),
     out / "f6_pendulum",
@@ -367,262 +462,281 @@ learning_curve(
     xlabel="behaviour episodes (200 steps of uniform-random torque each)",
     ylabel="return of the target policy per 200 steps",
 )
-pendulum_table = pendulum_sweep.scalars.groupby("variant", sort=False)[
-    ["final_eval_return", "mean_eval_return", "diverged"]
-].median()
+pendulum_scalars = pd.concat([pendulum_sweep.scalars, failed_sweep.scalars], ignore_index=True)
+pendulum_table = pendulum_scalars.groupby("variant", sort=False).agg(
+    runs=("seed", "size"),
+    final_eval_return=("final_eval_return", "median"),
+    mean_eval_return=("mean_eval_return", "median"),
+    diverged=("diverged", "sum"),
+)
 display(pendulum_table.round(1))
+
 
 # %% [markdown]
 # ## Claims
-# Exact-harness claims are checked at every scale; learning claims need the default budget.
-
+# **Checks** are identities of the reconstructed algorithm: the exact harness (no runs) at every scale, and
+# the online runs against their own exact expected update at the default budget. **Reproductions** are the
+# deck's statements, decided by the rules declared above (`not checked` at smoke scale).
 
 # %%
-def row(table: pd.DataFrame, variant: str) -> pd.Series:
-    return table.set_index("variant").loc[variant]
-
-
-claims.check(
-    "gac1_exact_gradient",
-    source="seed 000 (GAC converges to the optimum at λ = 1); reference §3.4 T1",
-    min_scale="smoke",
-    statement="the expected GAC(λ = 1) actor update equals ∇J_b for any critic (exact harness vs finite differences)",
-    expected="max |update − FD gradient| < 1e-6 (γ = 1 and 0.9, 4 policies, 3 critics)",
-    measured=gradient_error,
-    holds=gradient_error < 1e-6,
-)
 p_one = float(curve.query("kind == 'gac' and `lambda` == 1.0")["pr_right"].iloc[0])
-claims.check(
-    "gac1_fixed_point",
-    source="seed 000 (short corridor: λ ≈ 1 learns the optimum ≈ 0.6)",
-    min_scale="smoke",
-    statement="the stable fixed point of GAC(1) is the maximiser of J_b, Pr(right) ≈ 0.6",
-    expected="0.5917 ± 1e-4",
-    measured=p_one,
-    holds=abs(p_one - 0.5917) < 1e-4,
-)
 p_degris = float(curve.query("kind == 'offpac' and `lambda` == 1.0")["pr_right"].iloc[0])
-claims.check(
-    "degris_trace_biased",
-    source="reference §3.5 / §6.2 (Degris et al. 2012 trace, not in the deck)",
-    min_scale="smoke",
-    statement="Degris' Off-PAC(λ = 1) without emphasis is biased even with an exact critic: it stops at 2/3",
-    expected="2/3 ± 1e-4",
-    measured=p_degris,
-    holds=abs(p_degris - 2 / 3) < 1e-4,
-)
-loss_low = curve.query("kind == 'gac' and `lambda` <= 0.5")["relative_loss"]
-loss_high = curve.query("kind == 'gac' and `lambda` >= 0.8")["relative_loss"]
-claims.check(
-    "analytic_bias_below_0.8",
-    source="seed 000 (large biased solution for λ < 0.8)",
-    min_scale="smoke",
-    statement="at GAC(λ)'s analytic fixed points the relative loss in v(S0) is large for λ ≤ 0.5 and small for λ ≥ 0.8",
-    expected="loss ≥ 15% for every λ ≤ 0.5 (∞ where p → 1); ≤ 1.5% for every λ ≥ 0.8",
-    measured={"min loss, lam <= 0.5": float(loss_low.min()), "max loss, lam >= 0.8": float(loss_high.max())},
-    holds=bool(loss_low.min() >= 0.15 and loss_high.max() <= 0.015),
-)
+boundary = bias_boundary_lambda(0.65)  # bisection over λ ∈ (0, 0.99), so (0.5, 0.8) is covered
+gac_curve = curve[curve["kind"] == "gac"].sort_values("lambda")["pr_right"].to_numpy()
 bounded = bias[bias["gamma"] < 1]
-claims.check(
-    "bias_linear_in_eps",
-    source="seed 000 (bias of λ = 1 − ε is O(γε/(1−γ)²))",
-    min_scale="smoke",
-    statement="the fixed-point bias |p_λ − argmax J_b| shrinks linearly in ε, below γε/(1−γ)² (constant 1) for γ < 1",
-    expected="log-log slope in [0.9, 1.1] for ε ≤ 0.05 at γ = 1, 0.99, 0.9; bias ≤ γε/(1−γ)² at γ = 0.99, 0.9",
-    measured={f"slope gamma={g:g}": s for g, s in slopes.items()}
-    | {"max bias / bound": float((bounded["bias"] / bounded["bound_shape"]).max())},
-    holds=all(0.9 <= s <= 1.1 for s in slopes.values())
-    and bool((bounded["bias"] <= bounded["bound_shape"]).all()),
-)
-claims.check(
-    "q_learning_eps_greedy_value",
-    source="seed 000 (Q-learning cannot learn the optimum); S&B Ex. 13.1",
-    min_scale="smoke",
-    statement="the best policy Q-learning can express on the shared feature (ε-greedy, ε = 0.1) is far worse than v*",
-    expected="v(S0) = −44.2 at p = 0.95 vs v* = −11.657",
-    measured={"eps-greedy 0.95": eps_greedy_values[0.95], "v*": V_STAR},
-    holds=abs(eps_greedy_values[0.95] + 44.2) < 0.05 and abs(V_STAR + 11.657) < 1e-3,
-)
+bias_ratio = float((bounded["bias"] / bounded["bound_shape"]).max())
+EXACT = [  # id, source, statement, expected, measured, holds
+    ("gac1_exact_gradient", "seed 000 (GAC converges to the optimum at λ = 1); reference §3.4 T1",
+     "the expected GAC(λ = 1) actor update equals ∇J_b for any critic (exact harness vs finite differences)",
+     "max |update − FD gradient| < 1e-6 (γ = 1 and 0.9, 4 policies, 3 critics)", gradient_error,
+     gradient_error < 1e-6),
+    ("gac1_fixed_point", "seed 000 (short corridor: λ ≈ 1 learns the optimum ≈ 0.6)",
+     "the stable fixed point of GAC(1) is the maximiser of J_b, Pr(right) ≈ 0.6", "0.5917 ± 1e-4", p_one,
+     abs(p_one - 0.5917) < 1e-4),
+    ("degris_trace_biased", "reference §3.5 / §6.2 (Degris et al. 2012 trace, not in the deck)",
+     "Degris' Off-PAC(λ = 1) without emphasis is biased even with an exact critic: it stops at 2/3",
+     "2/3 ± 1e-4", p_degris, abs(p_degris - 2 / 3) < 1e-4),
+    ("analytic_bias_below_0.8", "seed 000 (large biased solution for λ < 0.8; λ ≈ 1 learns ≈ 0.6)",
+     "GAC(λ)'s analytic fixed point falls with λ and leaves the deck's '≈ 0.6' (rises above 0.65) below a λ"
+     " that rounds to the deck's 0.8",
+     "fixed point non-increasing in λ; the λ where it crosses 0.65 lies in [0.75, 0.85) (one decimal)",
+     {"crossing lambda": boundary, "non-increasing": bool(np.all(np.diff(gac_curve) <= 1e-12))},
+     0.75 <= boundary < 0.85 and np.all(np.diff(gac_curve) <= 1e-12)),
+    ("bias_linear_in_eps", "seed 000 (bias of λ = 1 − ε is O(γε/(1−γ)²))",
+     "the fixed-point bias |p_λ − argmax J_b| shrinks linearly in ε, below γε/(1−γ)² (constant 1) for γ < 1",
+     "log-log slope in [0.9, 1.1] for ε ≤ 0.05 at γ = 1, 0.99, 0.9; bias ≤ γε/(1−γ)² at γ = 0.99, 0.9",
+     {f"slope gamma={g:g}": v for g, v in slopes.items()} | {"max bias / bound": bias_ratio},
+     all(0.9 <= v <= 1.1 for v in slopes.values()) and bias_ratio <= 1),
+    ("q_learning_eps_greedy_value", "seed 000 (Q-learning cannot learn the optimum); S&B Ex. 13.1",
+     "the best policy Q-learning can express on the shared feature (ε-greedy, ε = 0.1) is far worse than v*",
+     "v(S0) = −44.2 at p = 0.95 vs v* = −11.657", {"eps-greedy 0.95": eps_greedy_values[0.95], "v*": V_STAR},
+     abs(eps_greedy_values[0.95] + 44.2) < 0.05 and abs(V_STAR + 11.657) < 1e-3),
+]  # fmt: skip
+for claim_id, source, statement, expected, measured, holds in EXACT:
+    claims.check(
+        claim_id, source=source, statement=statement, expected=expected, measured=measured, holds=bool(holds)
+    )
 
-# learning claims (default scale)
-near_one = {lam: float(row(corridor_table, f"GAC(λ={lam:g})")["median_pr_right"]) for lam in (0.9, 0.95)}
-claims.check(
-    "corridor_lambda_near_one",
-    source="seed 000 (short corridor: λ ≈ 1 still learns the optimum ≈ 0.6)",
-    statement="GAC(λ ≈ 1) learns Pr(right) ≈ 0.6 from uniform-random behaviour (run-median of the last 20%)",
-    expected="λ = 0.95: 0.60 ± 0.01; λ = 0.9: 0.60 ± 0.02 (analytic 0.602, 0.613)",
-    measured={f"lam={lam:g}": v for lam, v in near_one.items()},
-    holds=abs(near_one[0.95] - 0.6) <= 0.01 and abs(near_one[0.9] - 0.6) <= 0.02,
-)
-gac_rows = corridor_table[(corridor_table["kind"] == "gac") & (corridor_table["lambda"] >= 0.5)]
+# %%
+corridor_runs = tail_means(
+    pr_right, "pr_right", "env_steps"
+)  # per run: mean Pr(right), last 10% of snapshots
+ONLINE = Equivalence(0.01, "reference §5: online run-averages within ±0.01 of the analytic fixed point")
+analytic = corridor_table.set_index("variant")["analytic_fixed_point"]
+online_variants = [v for v, (lam, _) in lam_of.items() if lam >= 0.5]
+online = [
+    ONLINE.decide(runs_of(corridor_runs, v), target=float(analytic[v]), names=(v, "analytic"))
+    for v in online_variants
+]
 claims.check(
     "corridor_online_matches_analytic",
     source="reference §4.2 / §5 (tolerance ±0.01)",
-    statement="online GAC(λ) run-medians match the analytic fixed points, λ ∈ {0.5, 0.8, 0.9, 0.95}",
-    expected="|median − analytic| ≤ 0.01 for each λ",
-    measured={f"lam={r['lambda']:g}": r["median_minus_analytic"] for _, r in gac_rows.iterrows()},
-    holds=bool((gac_rows["median_minus_analytic"].abs() <= 0.01).all()),
+    statement="online run-averages of GAC(λ ∈ {0.5, 0.8, 0.9, 0.95}) and Degris' Off-PAC(0.9) match the exact"
+    " expected update's fixed points",
+    expected="for each variant, the 95% CI (BCa bootstrap over runs) of the mean run-average minus its analytic"
+    " fixed point lies inside ±0.01 (reference §5)",
+    measured={
+        f"{v.replace('λ', 'lam')} CI": d.interval for v, d in zip(online_variants, online, strict=True)
+    },
+    holds=as_check(all_of(online)),
+    n=N_RUNS,
+    figure="f2_bias_vs_lambda",
+    min_scale="default",
 )
+
+# %%
 absorbed = {r["variant"]: int(r["absorbed_at_0"] + r["absorbed_at_1"]) for _, r in corridor_table.iterrows()}
+gac_online = [v for v in online_variants if v.startswith("GAC")]
 claims.check(
     "corridor_no_failures_up_to_0.95",
     source="reference §3.7 / §6.6 (λ ≤ 0.95 is stable with α = 1e-3)",
     statement=f"no GAC(λ ∈ [0.5, 0.95]) run is absorbed at p < {ABSORBED} or p > {1 - ABSORBED}",
     expected="0 absorbed runs for each of λ = 0.5, 0.8, 0.9, 0.95",
-    measured={v.replace("λ", "lam"): absorbed[v] for v in gac_rows["variant"]},
-    holds=all(absorbed[v] == 0 for v in gac_rows["variant"]),
-)
-loss_05 = float(row(corridor_table, "GAC(λ=0.5)")["relative_loss_at_median"])
-loss_09 = float(row(corridor_table, "GAC(λ=0.9)")["relative_loss_at_median"])
-to_one = float(row(corridor_table, "GAC(λ=0)")["min_final_pr_right"])
-claims.check(
-    "corridor_strong_bias_below_0.8",
-    source="seed 000 (large biased solution for λ < 0.8)",
-    statement="online GAC(λ < 0.8) ends far from the optimum in value; λ ≥ 0.9 loses almost nothing",
-    expected="λ = 0: every run's final Pr(right) > 0.95 (p → 1); λ = 0.5: loss in v(S0) ≥ 15%; λ = 0.9: < 1%",
-    measured={"lam=0 lowest final p": to_one, "loss lam=0.5": loss_05, "loss lam=0.9": loss_09},
-    holds=to_one > 0.95 and loss_05 >= 0.15 and loss_09 < 0.01,
-)
-offpac0_to_one = float(row(corridor_table, "Off-PAC(λ=0, GTD)")["min_final_pr_right"])
-degris_09 = float(row(corridor_table, "Off-PAC(λ=0.9, GTD)")["median_pr_right"])
-claims.check(
-    "corridor_offpac_biased",
-    source="seed 000 (Off-PAC can have bias); reference §4.2",
-    statement="Off-PAC(λ = 0) is driven to p → 1; Degris' Off-PAC(λ = 0.9) stops at its biased fixed point 0.704",
-    expected="λ = 0: every run's final Pr(right) > 0.95; λ = 0.9: median 0.704 ± 0.01",
-    measured={"lam=0 lowest final p": offpac0_to_one, "lam=0.9 median": degris_09},
-    holds=offpac0_to_one > 0.95 and abs(degris_09 - 0.7037) <= 0.01,
+    measured={v.replace("λ", "lam"): absorbed[v] for v in gac_online},
+    holds=all(absorbed[v] == 0 for v in gac_online),
+    n=N_RUNS,
+    min_scale="default",
 )
 q_values = [corridor_start_value(p) for p in q_final]
+at_eps_greedy = int(np.isclose(q_final, 0.05).sum() + np.isclose(q_final, 0.95).sum())
 claims.check(
     "q_learning_deterministic",
     source="seed 000 (Q-learning cannot learn the optimum)",
     statement="every Q-learning run ends ε-greedy (Pr(right) ∈ {0.05, 0.95}), worth at most −44.2 from S0",
     expected="all runs at 0.05 or 0.95; max exact v(S0) ≤ −44.2 < v* = −11.66",
-    measured={
-        "runs at 0.05 / 0.95": int(np.isclose(q_final, 0.05).sum() + np.isclose(q_final, 0.95).sum()),
-        "best v(S0)": float(max(q_values)),
-    },
-    holds=bool(
-        np.isclose(q_final, 0.05).sum() + np.isclose(q_final, 0.95).sum() == N_RUNS and max(q_values) <= -44.2
-    ),
+    measured={"runs at 0.05 / 0.95": at_eps_greedy, "best v(S0)": float(max(q_values))},
+    holds=at_eps_greedy == N_RUNS and max(q_values) <= -44.2,
+    n=N_RUNS,
+    min_scale="default",
 )
-gtd, td, gac = (row(theta_table, v) for v in theta_configs)
-claims.check(
+
+
+# %%
+def lam_runs(lam: float) -> np.ndarray:
+    return runs_of(corridor_runs, f"GAC(λ={lam:g})")
+
+
+near_one = [
+    PLAIN_06.decide(lam_runs(lam), target=0.6, names=(f"GAC(λ={lam:g})", "0.6")) for lam in (0.9, 0.95)
+]
+reproduce(
+    "corridor_lambda_near_one",
+    all_of(near_one),
+    measured={f"lam={lam:g}": float(lam_runs(lam).mean()) for lam in (0.9, 0.95)},
+    figure="f1_corridor_pr_right",
+)
+biased = [ABOVE_06.decide(lam_runs(lam), name=f"GAC(λ={lam:g})") for lam in (0.0, 0.5)]
+reproduce(
+    "corridor_strong_bias_below_0.8",
+    all_of(biased),
+    measured={f"lam={lam:g}": float(lam_runs(lam).mean()) for lam in (0.0, 0.5)},
+    figure="f2_bias_vs_lambda",
+)
+offpac_runs = runs_of(corridor_runs, "Off-PAC(λ=0, GTD)")
+reproduce(
+    "corridor_offpac_biased", ABOVE_06.decide(offpac_runs, name="Off-PAC(λ=0)"), figure="f1_corridor_pr_right"
+)
+
+# %%
+theta_runs = theta_run_values(theta_frame, theta_sweep.scalars)
+gtd_variant, td_variant, gac_variant = theta_configs
+gtd_row = theta_table.set_index("variant").loc[gtd_variant]
+reproduce(
     "theta_offpac_gtd_fails",
-    source="seed 000 (θ→2θ: Off-PAC (λ = 0) fails); reference §4.3",
-    statement="Off-PAC(λ = 0) with a GTD critic stays stochastic near (0.75, 0.90), critic w near −1/γ",
-    expected="no run optimal; median π(a1|s1) < 0.9 (reference: ≈ 0.75), π(a1|s2) ≈ 0.90; w ≈ −1.1",
-    measured={
-        "runs optimal": int(gtd["runs_optimal"]),
-        "pi(a1|s1)": float(gtd["median_pi_a1_s1"]),
-        "pi(a1|s2)": float(gtd["median_pi_a1_s2"]),
-        "median w": float(gtd["median_final_w"]),
-    },
-    holds=int(gtd["runs_optimal"]) == 0 and float(gtd["median_pi_a1_s1"]) < 0.9,
-)
-claims.check(
-    "theta_offpac_td_diverges",
-    source="seed 000 (θ→2θ, the deck's TD-critic Off-PAC); reference §4.3",
-    statement="with the deck's plain TD(0) critic, Off-PAC's critic diverges",
-    expected="|w| > 1e6 (or non-finite) in every run",
-    measured={"runs with |w| > 1e6": int(td["critic_blew_up"]), "max |w|": float(td["max_abs_final_w"])},
-    holds=int(td["critic_blew_up"]) == THETA_RUNS,
-)
-claims.check(
-    "theta_gac_succeeds",
-    source="seed 000 (θ→2θ: GAC with λ ≈ 1 learns the optimum)",
-    statement="GAC(λ = 0.9) reaches the optimal policy (a1 in both states) with a bounded critic",
-    expected="π(a1|s) > 0.99 in both states in every run; |w| < 100",
-    measured={"runs optimal": int(gac["runs_optimal"]), "max |w|": float(gac["max_abs_final_w"])},
-    holds=int(gac["runs_optimal"]) == THETA_RUNS and float(gac["max_abs_final_w"]) < 100,
-)
-imani_v = imani_table["v_s0"]
-claims.check(
-    "imani_offpac_vs_gac",
-    source="seed 000 (Off-PAC can be biased); Imani, Graves & White 2018",
-    statement="on the Imani counterexample Off-PAC's target policy is worth 0.5-1 from s0, GAC's ≈ 2 (the optimum)",
-    expected="Off-PAC(λ = 0) and Off-PAC(λ = 0.9) run-medians in [0.45, 1.05]; GAC(0.9) ≥ 1.9",
-    measured={v.replace("λ", "lam"): float(imani_v[v]) for v in imani_configs},
-    holds=bool(
-        all(0.45 <= imani_v[v] <= 1.05 for v in list(imani_configs)[:2]) and imani_v["GAC(λ=0.9)"] >= 1.9
+    PLANNED["theta_offpac_gtd_fails"][2].decide(
+        runs_of(theta_runs["min_pi_a1"], gtd_variant), name=gtd_variant
     ),
+    measured={
+        "mean min_s pi(a1|s)": float(runs_of(theta_runs["min_pi_a1"], gtd_variant).mean()),
+        "mean pi(a1|s1)": float(runs_of(theta_runs["pi_a1_s1"], gtd_variant).mean()),
+        "mean pi(a1|s2)": float(runs_of(theta_runs["pi_a1_s2"], gtd_variant).mean()),
+        "median final w": float(gtd_row["median_final_w"]),
+    },
+    figure="f3_theta_two_theta",
 )
-mc_goal_rate = float(mc_sweep.scalars["behaviour_goal_rate"].median())
-claims.check(
+reproduce(
+    "theta_offpac_td_diverges",
+    PLANNED["theta_offpac_td_diverges"][2].decide(
+        runs_of(theta_runs["log10_abs_w"], td_variant), name=td_variant
+    ),
+    figure="f3_theta_two_theta",
+)
+policy_rule, critic_rule = PLANNED["theta_gac_succeeds"][2]
+gac_parts = [
+    policy_rule.decide(runs_of(theta_runs["min_pi_a1"], gac_variant), name=f"{gac_variant} min_s π(a1|s)"),
+    critic_rule.decide(runs_of(theta_runs["log10_abs_w"], gac_variant), name=f"{gac_variant} log10|w|"),
+]
+reproduce("theta_gac_succeeds", all_of(gac_parts), figure="f3_theta_two_theta")
+
+# %%
+imani_runs = tail_means(imani_values, "v_s0", "env_steps")  # per run: exact v(s0), last 10% of snapshots
+order_rule, optimum_rule = PLANNED["imani_offpac_vs_gac"][2]
+gac_imani = runs_of(imani_runs, "GAC(λ=0.9)")
+imani_parts = [
+    order_rule.decide(gac_imani, runs_of(imani_runs, v), names=("GAC(λ=0.9)", v))
+    for v in list(imani_configs)[:2]
+] + [optimum_rule.decide(gac_imani, name="GAC(λ=0.9)")]
+reproduce(
+    "imani_offpac_vs_gac",
+    all_of(imani_parts),
+    measured={v.replace("λ", "lam"): float(runs_of(imani_runs, v).mean()) for v in imani_configs},
+    figure="f4_imani_v_s0",
+)
+# the behaviour (uniform random) of a seed is the same for every variant: one variant's runs are the sample
+goal_rate = mc_sweep.scalars.query("variant == 'Off-PAC'")["behaviour_goal_rate"]
+reproduce(
     "mc_behaviour_rarely_reaches_goal",
-    source="seed 000 (Mountain Car: uniform-random behaviour needs > 5000 steps); reference §4.5",
-    statement="the uniform-random behaviour policy rarely reaches the goal within 5000 steps",
-    expected="< 20% of behaviour episodes end at the goal before the cap (reference: 6.4 per 100)",
-    measured=mc_goal_rate,
-    holds=mc_goal_rate < 0.2,
+    PLANNED["mc_behaviour_rarely_reaches_goal"][2].decide(goal_rate, name="behaviour goal rate"),
 )
-mc_final = mc_table["final_eval_steps_to_goal"]
-claims.check(
-    "mc_target_policy_learns",
-    source="seed 000 (Mountain Car example); reference §5 F5 (qualitative: both reach <= 200 steps)",
-    statement="the target policies of Off-PAC and GAC(λ) learned from uniform-random data reach the goal fast",
-    expected="run-median of the final evaluation ≤ 200 steps for each of Off-PAC, GAC(0.5), GAC(0.9)",
-    measured={v.replace("λ", "lam"): float(mc_final[v]) for v in mc_configs},
-    holds=bool((mc_final <= 200).all()),
-)
-pendulum_final = pendulum_table["final_eval_return"]
-pendulum_start = float(pendulum_sweep.table("eval").query("behaviour_episode == 0")["eval_return"].median())
-claims.check(
-    "pendulum_stands",
-    source="seed 000 (Pendulum: the goal is to make the pendulum stand; no numbers given)",
-    statement="the Gaussian target policy learned from uniform torques swings the pendulum up",
-    expected="run-median final return > −400 per 200 steps for Off-PAC and GAC(0.5) (θ = 0 policy ≈ −1150)",
-    measured={"theta=0 policy": pendulum_start}
-    | {v.replace("λ", "lam"): float(pendulum_final[v]) for v in pendulum_configs},
-    holds=bool((pendulum_final > -400).all()),
-)
-claims.write(out)
-claims
+mc_runs = tail_means(mc_sweep.table("eval"), "eval_steps_to_goal", "behaviour_episode")
+pendulum_evals = pd.concat([pendulum_sweep.table("eval"), failed_sweep.table("eval")], ignore_index=True)
+pendulum_runs = tail_means(pendulum_evals, "eval_return", "behaviour_episode")
+for prefix, runs, figure in (
+    ("mc_learns", mc_runs, "f5_mountain_car"),
+    ("pendulum_stands", pendulum_runs, "f6_pendulum"),
+):
+    for tag, label in CONTROL_LABELS.items():
+        if f"{prefix}_{tag}" in PLANNED:
+            decision = PLANNED[f"{prefix}_{tag}"][2].decide(runs_of(runs, label), name=label)
+            reproduce(f"{prefix}_{tag}", decision, figure=figure)
+nb.finish()
 
 # %% [markdown]
 # ## Discussion
-# **Reproduced, with a reconstructed algorithm.** Every claim of the deck that can be checked on the two
-# tabular examples holds for the GAC(λ) reconstruction in `pglab.algos.offpolicy`. The exact harness shows
-# why: at λ = 1 the expected GAC update equals ∇J_b for any critic (to 1e-8 against finite differences),
-# so its fixed point on the corridor is argmax J_b = 0.5917, the "≈ 0.6" of the deck. This is the optimum
-# of the *excursion* objective (cells weighted by the behaviour's visits ½, ⅓, ⅙), not of v(S0), whose
-# argmax is 2 − √2 = 0.5858; the deck does not say which one it means, and 0.6 fits both. Below λ = 1 the
-# fixed point moves right and the value lost grows fast below λ ≈ 0.8 (20% of v* at λ = 0.5, p → 1 and
-# v → −∞ for λ ≤ 0.3); the bias is linear in ε = 1 − λ (log-log slope 1.01 at γ = 1, 0.99 and 0.9) and
-# far below the deck's O(γε/(1−γ)²) shape with constant 1, which is infinite, so vacuous, at the corridor's
-# own γ = 1. Degris' Off-PAC(λ) trace (no emphasis) is biased even at λ = 1: it stops at 2/3.
-#
-# At default scale (30 runs × 10⁶ behaviour steps, α = 10⁻³, β = 3·10⁻⁵) we measured run-medians of
-# 0.775, 0.639, 0.614 and 0.606 for λ = 0.5, 0.8, 0.9, 0.95, within 0.005 of the analytic fixed points, with
-# no run absorbed at p ≈ 0 or 1; λ = 0 and Off-PAC(λ = 0) were still climbing past 0.98 towards p = 1, and
-# Degris' Off-PAC(0.9) settled at 0.708 (analytic 0.704). The price of λ → 1 shows in the spread: the
-# quartile range of the last-20% averages widens from 0.002 at λ = 0.5 to 0.012 at λ = 0.95, and the
-# reference notes found λ = 0.99 and 1 unstable online (importance-ratio products in F and ψ), which is
-# why λ = 1 is only checked with the exact harness here. Linear Q-learning on the shared feature ended
-# ε-greedy at Pr(right) = 0.95 in every run, worth −44.2 against −11.66 for the best stochastic policy.
-#
-# On θ→2θ (γ = 0.9, our choice: the deck gives no γ), Off-PAC(λ = 0) with a GTD critic never became
-# optimal: its policy did not settle but oscillated, in phase across runs, around the stochastic point
-# where 1 + γw = 0 (last-20% medians π(a1|s1) = 0.74, π(a1|s2) = 0.86, w ≈ −1.3 against −1/γ = −1.11;
-# the reference notes report a plateau near (0.75, 0.90)). With the deck's plain TD(0) critic, w grew
-# geometrically (|w| ≈ 10²⁵ after 5·10⁵ steps) while the actor happened to saturate on a1: "Off-PAC fails"
-# means a biased policy with the GTD critic and a divergent critic with the TD one. GAC(0.9) reached
-# π(a1|s) > 0.99 in both states in every run with w ≈ 9 (true V = 10). On the Imani counterexample,
-# Off-PAC(λ = 0) ended at v(s0) = 0.50 (the aliased TD critic gives s0 no signal) and Off-PAC(λ = 0.9) at
-# 0.99 (a1 everywhere, the answer of the emphasis-free gradient), GAC(0.9) at 1.99 of the optimal 2; this is
-# the emphasis term at work, since Degris' λ alone does not fix it.
-#
-# **Mountain Car and Pendulum** use the step sizes of the short sweeps documented in
-# `pglab.algos.offpolicy_control` and a reduced budget at default scale (100 Mountain Car episodes instead of
-# 1000). Uniform-random behaviour reached the goal within 5000 steps in 6.5% of its episodes (reference:
-# 6.4 per 100). From that data Off-PAC and GAC(0.5) learned target policies that reach the goal in about
-# 100–110 steps, but GAC(0.9) did not: after a first dip its target policy never reached the goal within the
-# 1000-step evaluation cap, so the qualitative "both learn" claim is not reproduced for λ = 0.9 at this budget
-# and these step sizes. On Pendulum (γ = 0.9, our choice) the Gaussian target policy improved from about
-# −1270 to −181 (Off-PAC) and −388 (GAC(0.5)) per 200 steps. The deck shows these two examples without
-# numbers, so they are qualitative checks; GAC shows no advantage over Off-PAC on them here.
-#
+
+# %%
+said = {c.id: c for c in claims.items}
+
+
+def verdict(claim_id: str) -> str:
+    """The verdict of a claim with its interval, for the prose below."""
+    c = said[claim_id]
+    ci = f", 95% CI [{c.interval[0]:.4g}, {c.interval[1]:.4g}]" if c.interval else ""
+    return f"*{c.verdict}* (n = {c.n}{ci})"
+
+
+markdown(
+    f"**The exact harness ({sum(said[k].verdict == 'holds' for k, *_ in EXACT)} of {len(EXACT)} checks hold).**"
+    f" At λ = 1 the expected GAC update equals ∇J_b for any critic (max error {gradient_error:.1e} against"
+    f" finite differences), so its fixed point on the corridor is argmax J_b = {p_one:.4f}, the deck's"
+    ' "≈ 0.6". That is the optimum of the *excursion* objective (cells weighted by the behaviour\'s visits'
+    f" ½, ⅓, ⅙), not of v(S0), whose argmax is 2 − √2 = {P_STAR:.4f}; 0.6 fits both. Below λ = 1 the fixed"
+    f' point rises monotonically and leaves the deck\'s "≈ 0.6" (crosses 0.65) at λ = {boundary:.3f}, which'
+    " rounds to the deck's 0.8 (`analytic_bias_below_0.8`, now decided over every λ, including the"
+    " (0.5, 0.8) the earlier grid skipped, against the deck's own two numbers to their one decimal). The bias"
+    " is linear in ε = 1 − λ (log-log slopes"
+    f" {', '.join(f'{v:.3f}' for v in slopes.values())} at γ = {', '.join(f'{g:g}' for g in slopes)}) and far"
+    f" below the deck's γε/(1−γ)² with constant 1 (at most {bias_ratio:.2g} of it), which is infinite, so"
+    f" vacuous, at the corridor's own γ = 1. Degris' Off-PAC(λ) trace is biased even at λ = 1: {p_degris:.4f}."
+)
+
+# %%
+means = {v: float(runs_of(corridor_runs, v).mean()) for v in corridor_configs}
+markdown(
+    f"**Corridor, online ({N_RUNS} runs per variant, seeds {SEEDS[0]}–{SEEDS[-1]}).** Run-averages of Pr(right)"
+    " (last 10% of each run): "
+    + ", ".join(f"{v} {m:.3f}" for v, m in means.items())
+    + f". λ ≈ 1 learns ≈ 0.6: {verdict('corridor_lambda_near_one')}, one rule (±0.05, the deck's rounding)"
+    f" for λ = 0.9 and 0.95 alike; λ = 0 and 0.5 stay biased: {verdict('corridor_strong_bias_below_0.8')};"
+    f" Off-PAC(λ = 0) is biased: {verdict('corridor_offpac_biased')}. Against the exact expected update of the"
+    f" same algorithm (±0.01): {said['corridor_online_matches_analytic'].verdict}. Linear Q-learning ended"
+    f" ε-greedy in {at_eps_greedy} of {N_RUNS} runs ({said['q_learning_deterministic'].verdict})."
+    f"\n\n**θ→2θ ({THETA_RUNS} runs).** Off-PAC(λ = 0) with a GTD critic does not reach the optimum:"
+    f" {verdict('theta_offpac_gtd_fails')}; its policy does not settle but oscillates, in phase across runs"
+    " (F3), around the stochastic point where its advantage estimate 1 + γw of a1 vanishes (w = −1/γ ="
+    f" {-1 / 0.9:.2f}); the last-10% means are π(a1|s1) = {said['theta_offpac_gtd_fails'].measured['mean pi(a1|s1)']:.2f},"
+    f" π(a1|s2) = {said['theta_offpac_gtd_fails'].measured['mean pi(a1|s2)']:.2f}, median final"
+    f" w = {gtd_row['median_final_w']:.2f}. The reference notes' plateau near (0.75, 0.90) and w ≈ −1.1 are"
+    " shown, not tested: an oscillating policy has no single value to be near. The deck's plain TD(0) critic"
+    f" diverges: {verdict('theta_offpac_td_diverges')} (in log10 |w|); GAC(0.9) reaches the optimal policy with"
+    f" a bounded critic: {verdict('theta_gac_succeeds')}."
+    f"\n\n**Imani counterexample ({N_RUNS} runs).** Exact v(s0) of the target policies: "
+    + ", ".join(f"{v} {runs_of(imani_runs, v).mean():.2f}" for v in imani_configs)
+    + f" (optimum 2): {verdict('imani_offpac_vs_gac')}; the emphasis term does it, since Degris' λ alone"
+    " does not."
+)
+
+# %%
+markdown(
+    f"**Mountain Car ({CONTROL_RUNS} runs per variant, seeds {CONTROL_SEEDS[0]}–{CONTROL_SEEDS[-1]}; step sizes"
+    f" chosen on seeds 0–1).** Uniform-random behaviour reached the goal within 5000 steps in"
+    f" {goal_rate.mean():.1%} of its episodes: {verdict('mc_behaviour_rarely_reaches_goal')}. Steps to the"
+    " goal of the target policies (last 10% of evaluations, cap 1000): "
+    + "; ".join(f"{v} {runs_of(mc_runs, v).mean():.0f}, {verdict(f'mc_learns_{t}')}" for t, v in CONTROL_LABELS.items())
+    + f".\n\n**Pendulum ({CONTROL_RUNS} runs per variant).** Return per 200 steps of the target policies"
+    " (last 10% of evaluations) against the −200 of rl-zoo's solved band: "
+    + "; ".join(f"{v} {runs_of(pendulum_runs, v).mean():.0f}, {verdict(f'pendulum_stands_{t}')}"
+                for t, v in CONTROL_LABELS.items() if t != "gac_0.9")
+    + ". The two variants that failed in the original tuning, re-run on the evaluation seeds"
+    f" ({FAILED_RUNS} runs each, not claims): "
+    + "; ".join(f"{v} {runs_of(pendulum_runs, v).mean():.0f}" for v in tuning_failures)
+    + ". Earlier builds judged `pendulum_stands` against −400, just below the measured GAC(0.5) median; the"
+    " threshold now comes from the task. GAC shows no advantage over Off-PAC on either control task here."
+)  # fmt: skip
+
+# %% [markdown]
 # **What is not the source's.** The trace definitions, every step size, the λ grid, the discounts of θ→2θ
 # and Pendulum, the Imani step sizes, the run counts and all budgets are reconstructions (reference §3.3,
-# §3.7, §7); the paper the deck is probably based on (Maei 2018) could not be read beyond its abstract.
+# §3.7, §7); the paper the deck is probably based on (Maei 2018) could not be read beyond its abstract. The
+# figures show run-medians with quartile bands and the table's last-20% averages (reference §5); the claims
+# use each run's last-10% mean (`pglab.stats.final_performance`) and a 95% BCa bootstrap interval over runs.

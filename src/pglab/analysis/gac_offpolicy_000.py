@@ -32,6 +32,7 @@ from pglab.mdp import (
     uniform_policy,
 )
 from pglab.plots import PALETTE, save, use_style
+from pglab.stats import final_performance
 
 KINDS = {"gac": "GAC(λ)", "offpac": "Off-PAC(λ) (Degris)"}
 """Labels of the two actor traces (``variant`` argument of :func:`pglab.envs.corridor.corridor_fixed_points`)."""
@@ -81,6 +82,29 @@ def analytic_fixed_point(lam: float, gamma: float = 1.0, variant: str = "gac") -
     if len(points) != 1:
         raise ValueError(f"expected one stable fixed point at lam={lam}, gamma={gamma}, got {points}")
     return 1.0 if points[0].boundary and points[0].x > 0.5 else points[0].x
+
+
+def decreasing_crossing(func, level: float, lo: float, hi: float, tol: float = 1e-6) -> float:
+    """The x in [lo, hi] where a decreasing ``func`` crosses ``level`` (bisection; func(lo) > level > func(hi))."""
+    f_lo, f_hi = func(lo), func(hi)
+    if not f_lo > level > f_hi:
+        raise ValueError(f"level {level} is not crossed on [{lo}, {hi}]: func gives {f_lo} and {f_hi}")
+    while hi - lo > tol:
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if func(mid) > level else (lo, mid)
+    return 0.5 * (lo + hi)
+
+
+def bias_boundary_lambda(level: float, lo: float = 0.0, hi: float = 0.99, gamma: float = 1.0) -> float:
+    """The lambda at which GAC(lambda)'s analytic fixed point of Pr(right) falls to ``level`` (it decreases
+    in lambda): below it the fixed point lies above ``level``."""
+    return decreasing_crossing(lambda lam: analytic_fixed_point(round(lam, 9), gamma), level, lo, hi)
+
+
+def tail_means(frame: pd.DataFrame, value: str, x: str, fraction: float = 0.1) -> pd.Series:
+    """Per (variant, seed): the mean of ``value`` over the last ``fraction`` of its rows ordered by ``x``
+    (:func:`pglab.stats.final_performance` on a trace or evaluation table instead of episodes)."""
+    return final_performance(frame.rename(columns={x: "episode"}), fraction=fraction, value=value)
 
 
 def corridor_pr_right(trace: pd.DataFrame, state: str = "S0") -> pd.DataFrame:
@@ -264,6 +288,25 @@ def theta_two_theta_summary(scalars: pd.DataFrame, gamma: float) -> pd.DataFrame
             }
         )
     return pd.DataFrame(rows)
+
+
+LOG10_NONFINITE = 308.0
+"""log10 |w| recorded for a critic that overflowed (the largest float is about 1.8e308)."""
+
+
+def theta_run_values(frame: pd.DataFrame, scalars: pd.DataFrame, fraction: float = 0.1) -> pd.DataFrame:
+    """Per (variant, seed) of a theta -> 2 theta sweep: ``min_pi_a1``, the tail mean (last ``fraction`` of the
+    snapshots of :func:`theta_two_theta_frame`) of min(pi(a1|s1), pi(a1|s2)), 1 only at the optimal policy;
+    the tail means of pi(a1|s1), pi(a1|s2); and ``log10_abs_w`` of the final critic weight
+    (:data:`LOG10_NONFINITE` if it overflowed)."""
+    frame = frame.assign(min_pi_a1=frame[["pi_a1_s1", "pi_a1_s2"]].min(axis=1))
+    out = pd.DataFrame({name: tail_means(frame, name, "env_steps", fraction) for name in
+                        ("min_pi_a1", "pi_a1_s1", "pi_a1_s2")})  # fmt: skip
+    final_w = scalars.set_index(["variant", "seed"])["final_v_hat_s1"].abs()
+    finite = np.isfinite(final_w)
+    log_w = np.log10(final_w.where(finite, 1.0).clip(lower=1e-300)).where(finite, LOG10_NONFINITE)
+    out["log10_abs_w"] = log_w.reindex(out.index)
+    return out
 
 
 def imani_start_values(trace: pd.DataFrame) -> pd.DataFrame:
