@@ -28,9 +28,10 @@
 # external reference. The lecture's MuJoCo robots are far outside a 2-core CPU budget.
 
 # %% tags=["parameters"]
-from pglab.experiment import figure_dir, scaled
+from pglab.experiment import scaled
 
-SEEDS = scaled(smoke=1, default=3, paper=5)  # independent training runs per method
+SEEDS = scaled(smoke=1, default=3, paper=5)  # independent training runs per method (seeds 0, 1, ...)
+MATCH_SEEDS = scaled(smoke=1, default=5, paper=10)  # runs of pglab DDPG and SB3 DDPG for their equivalence
 OFF_STEPS = scaled(smoke=600, default=10_000, paper=20_000)  # env steps per DDPG/SVG(0)/NAF run (zoo: 20k)
 OFF_WARMUP = scaled(smoke=300, default=1_000, paper=10_000)  # uniform-random steps first (zoo: 10k)
 OFF_NET = scaled(smoke=(16, 16), default=(64, 64), paper=(400, 300))  # hidden widths (zoo: 400-300)
@@ -67,14 +68,14 @@ from pglab.algos.trpo import (
     bandit_exact_gradient,
     bandit_gradient_samples,
 )
-from pglab.claims import Claims
+from pglab.analysis.continuous_control_003 import censored_steps, full_step_share, per_run_mean
+from pglab.notebook import markdown, start_notebook
 from pglab.plots import bar_chart, learning_curve, line_plot, save, use_style
+from pglab.stats import Equivalence, Ordering, Threshold, all_of, runs_of
 from pglab.sweep import run_sweep
 
-torch.set_num_threads(1)
-NOTEBOOK = "continuous_control_003"
-out = figure_dir(NOTEBOOK)
-claims = Claims(NOTEBOOK)
+nb = start_notebook("continuous_control_003")
+out, claims = nb.out, nb.claims
 notebook_start = time.perf_counter()
 
 
@@ -86,6 +87,55 @@ def recent(n: int) -> pd.DataFrame:
 def reached_label(steps: float) -> float | str:
     """A median number of env steps for the claims table; +inf (not reached by half the runs) as text."""
     return float(steps) if np.isfinite(steps) else "not reached"
+
+
+# %% [markdown]
+# ## The learning claims, declared before any run
+# The equations of the lecture are `check`s, decided where they are measured. The learning statements are
+# reproductions decided by a rule of `pglab.stats` over runs (95% BCa bootstrap interval), declared here.
+# Per-run summaries: env steps until an evaluation reaches −200 (runs that never do count as the largest
+# budget, 100k steps, so no arm gains from a short budget), the mean evaluation return over the run (area
+# under the curve) and, for Q-Prop's critic, the mean correlation of Ā with Â over a run's updates. No
+# hyperparameter was tuned here (rl-zoo / rllab++ settings); the runs use seeds 0, 1, ...
+
+# %%
+FEWER_STEPS = Ordering(higher_is_better=False, statistic="median")
+PLANNED = {  # id: (source, statement, rule)
+    "off_policy_sample_efficient": (
+        "seed 003 slide 35 ('off-policy ... high sample efficiency')",
+        "off-policy value-gradient methods (DDPG, SVG(0), NAF) reach −200 on Pendulum-v1 in fewer env steps than TRPO",
+        FEWER_STEPS,
+    ),
+    "naf_vs_ddpg": (
+        "Gu et al. 2016 (NAF) abstract; reference §2.3",
+        "NAF learns faster than DDPG (the NAF paper reports it better on most robotic tasks)",
+        FEWER_STEPS,
+    ),
+    "qprop_beats_trpo": (
+        "seed 003 slide 42; Gu et al. 2017 abstract ('substantial gains in sample efficiency')",
+        "conservative Q-Prop is more sample-efficient than TRPO (here: Pendulum-v1, mean evaluation return over the run)",
+        Ordering(paired=True),  # same seed, same env stream: Q-Prop is TRPO exactly until its critic trains
+    ),
+    "qprop_variance_in_runs": (
+        "seed 003 slide 47",
+        "with a learned critic on Pendulum-v1 the control variate carries information: Ā correlates with Â"
+        " more than a shuffled (uninformative) critic would",
+        Threshold(0.0, "the correlation of a shuffled critic's Ā with Â: 0 by symmetry"),
+    ),
+}
+#: pglab DDPG vs SB3 DDPG is a check ("pglab's X learns like library Y"), decided by an interval.
+MATCH = Equivalence(
+    25.0,
+    "the smallest gap rl-zoo's Pendulum-v1 table resolves between methods: DDPG −152 vs PPO −172 / TRPO −175",
+)
+
+
+def reproduce(claim_id: str, decision, measured=None, figure: str | None = None):
+    """Record the planned claim ``claim_id`` with the decision of its declared rule."""
+    source, statement, _ = PLANNED[claim_id]
+    return claims.reproduction(
+        claim_id, source=source, statement=statement, decision=decision, measured=measured, figure=figure
+    )
 
 
 # %% [markdown]
@@ -161,6 +211,8 @@ print(
         ]
     ].to_string(index=False, float_format=lambda v: f"{v:.4g}")
 )
+
+# %%
 line_plot(
     bandit,
     out / "dpg_limit_gap",
@@ -190,6 +242,8 @@ estimator_std = pd.concat(
         ),
     ]
 )
+
+# %%
 line_plot(
     estimator_std,
     out / "value_gradient_variance",
@@ -202,6 +256,8 @@ line_plot(
     logx=True,
     logy=True,
 )
+
+# %%
 slope = np.polyfit(np.log(bandit["sigma"][1:]), np.log(bandit["gap"][1:]), 1)[0]
 claims.check(
     "dpg_is_sigma_limit",
@@ -281,6 +337,11 @@ variants = {  # the longest runs first, so the two workers finish together
     "NAF": NAFConfig(**off_common),
 }
 sweep = run_sweep(variants, seeds=range(SEEDS), workers=WORKERS, progress=False, desc="continuous control")
+nb.record_runs("Pendulum-v1, every method", sweep)
+# pglab DDPG vs SB3 DDPG on more seeds (the first SEEDS come from the store)
+pair = {name: variants[name] for name in ("SB3 DDPG", "DDPG")}
+match_sweep = run_sweep(pair, seeds=range(MATCH_SEEDS), workers=WORKERS, progress=False, desc="DDPG vs SB3")
+nb.record_runs("Pendulum-v1, pglab DDPG vs SB3 DDPG", match_sweep)
 evals = sweep.table("eval")
 scalars = sweep.scalars
 print(f"trained {sweep.trained} runs now, {len(sweep.runs) - sweep.trained} from the store")
@@ -323,6 +384,7 @@ def eval_curves(df: pd.DataFrame, name: str, title: str, order: list[str], symlo
     plt.close(fig)
 
 
+# %%
 eval_curves(
     evals[evals["variant"].isin(off_policy)],
     "pendulum_off_policy",
@@ -369,38 +431,46 @@ bar_chart(
 )
 
 # %%
-final = scalars.pivot(index="seed", columns="variant", values="final_eval_return")
-diff = final["DDPG"] - final["SB3 DDPG"]
-se = np.sqrt(final["DDPG"].var(ddof=1) / len(final) + final["SB3 DDPG"].var(ddof=1) / len(final))
+match_final = match_sweep.scalars.set_index(["variant", "seed"])["final_eval_return"]
+match = MATCH.decide(
+    runs_of(match_final, "DDPG"), b=runs_of(match_final, "SB3 DDPG"), names=("DDPG", "SB3 DDPG")
+)
 claims.check(
     "ddpg_matches_sb3",
-    source="SB3 DDPG (reference §1.6)",
+    source="SB3 DDPG (reference §1.6); rl-zoo Pendulum-v1 table (margin)",
     min_scale="default",
     statement="pglab's DDPG learns Pendulum-v1 like Stable-Baselines3's DDPG at identical hyperparameters",
-    expected="difference of mean final evaluation returns within 2 standard errors",
-    measured={"pglab": final["DDPG"].mean(), "sb3": final["SB3 DDPG"].mean(), "diff": diff.mean(), "se": se},
-    holds=bool(abs(diff.mean()) <= 2 * se) if len(final) > 1 else None,
+    expected=match.rule,
+    measured={
+        "pglab": float(runs_of(match_final, "DDPG").mean()),
+        "sb3": float(runs_of(match_final, "SB3 DDPG").mean()),
+        "diff": match.estimate,
+        "diff CI": match.interval,
+        "interval verdict": match.verdict,
+    },
+    holds={"reproduced": True, "not reproduced": False}.get(match.verdict),  # inconclusive: not checked
+    n=match.n,
+    figure="pendulum_off_policy",
 )
-median_steps = reach_summary["median_steps"]  # +inf: not reached by at least half of the runs
-claims.check(
+steps = censored_steps(reach, budget=float(reach["budget"].max()))
+efficient = [
+    FEWER_STEPS.decide(runs_of(steps, m), runs_of(steps, "TRPO"), names=(m, "TRPO"))
+    for m in ("DDPG", "SVG(0)", "NAF")
+]
+reproduce(
     "off_policy_sample_efficient",
-    source="seed 003 slide 35 ('off-policy ... high sample efficiency')",
-    min_scale="default",
-    statement="off-policy value-gradient methods (DDPG, SVG(0), NAF) learn Pendulum-v1 in fewer env steps than TRPO",
-    expected=f"median env steps to {THRESHOLD:g} of each of DDPG, SVG(0), NAF is finite and < TRPO's (inf = not reached)",
-    measured={k: reached_label(v) for k, v in median_steps.items()},
-    holds=bool(all(median_steps[m] < median_steps["TRPO"] for m in ("DDPG", "SVG(0)", "NAF"))),
+    all_of(efficient),
+    measured={k: reached_label(v) for k, v in reach_summary["median_steps"].items()},
+    figure="steps_to_threshold",
 )
-claims.check(
+reproduce(
     "naf_vs_ddpg",
-    source="Gu et al. 2016 (NAF) abstract; reference §2.3",
-    min_scale="default",
-    statement="NAF learns at least as fast as DDPG (the NAF paper reports it better on most robotic tasks)",
-    expected=f"median env steps to {THRESHOLD:g}: NAF reaches it, in <= DDPG's",
-    measured={k: reached_label(median_steps[k]) for k in ("NAF", "DDPG")},
-    holds=bool(np.isfinite(median_steps["NAF"]) and median_steps["NAF"] <= median_steps["DDPG"]),
+    FEWER_STEPS.decide(runs_of(steps, "NAF"), runs_of(steps, "DDPG"), names=("NAF", "DDPG")),
+    measured={k: reached_label(reach_summary["median_steps"][k]) for k in ("NAF", "DDPG")},
+    figure="steps_to_threshold",
 )
 recent(3)
+
 
 # %% [markdown]
 # ## 4. TRPO: a KL trust region solved with conjugate gradients (slides 37-39)
@@ -411,6 +481,10 @@ recent(3)
 # line search keeps the exact KL ≤ δ with an improved surrogate (else the update is rejected). The unit tests
 # check CG against `numpy.linalg.solve`, the Fisher-vector product against an explicit Fisher matrix, and the
 # line search against closed-form KLs; here are the same quantities in the Pendulum runs (δ = 0.01).
+# Accepted steps stay inside the region by construction (a trial with KL > δ is rejected), so
+# `trpo_trust_region` is a `check` of the line search, not a reproduction. What could fail is the quadratic
+# model: the share of updates whose *full* natural-gradient step (step fraction 1) was accepted shows how well
+# xᵀFx predicts the true KL at the boundary (it is reported, not claimed: the lecture states no number).
 
 # %%
 updates = sweep.table("updates")
@@ -423,16 +497,19 @@ print(
     .to_string()
 )
 accepted = updates[updates["accepted"] == 1.0]
+first_step = full_step_share(updates)
 claims.check(
     "trpo_trust_region",
     source="seed 003 slides 37-39",
     min_scale="smoke",
-    statement="every accepted TRPO/Q-Prop update keeps the mean KL(pi_old || pi_new) within delta",
+    statement="pglab's line search keeps every accepted TRPO/Q-Prop update inside the trust region"
+    " (a check of the code: it rejects any trial with KL > delta)",
     expected=f"max KL / delta <= 1 over all accepted updates (delta = {delta})",
     measured={
         "max_kl_over_delta": accepted["kl"].max() / delta,
         "median_kl_over_delta": accepted["kl"].median() / delta,
         "accepted_fraction": updates["accepted"].mean(),
+        **{f"full step accepted, {v}": share for v, share in first_step.items()},
         "median_cg_residual": updates["cg_residual"].median(),
     },
     holds=bool(len(accepted) and accepted["kl"].max() <= delta),
@@ -481,6 +558,8 @@ qprop_table = pd.DataFrame(
     ]
 )
 print(qprop_table.to_string(index=False, float_format=lambda v: f"{v:.4g}"))
+
+# %%
 one = qprop_table.set_index("eta").loc["one"]
 zero = qprop_table.set_index("eta").loc["zero"]
 claims.check(
@@ -503,24 +582,29 @@ claims.check(
 )
 conservative = qprop_table.set_index("eta").loc["conservative"]
 claims.check(
-    "conservative_eta_unbiased",
-    source="seed 003 slide 48 (adaptive Q-Prop); rllab++ per-sample eta",
+    "conservative_eta_biased",
+    source="seed 003 slide 48 (adaptive Q-Prop); rllab++ per-sample eta; Gu et al. 2017 (unbiased for eta(s))",
     min_scale="smoke",
-    statement="conservative Q-Prop with the authors' per-sample eta = 1[A-hat A-bar > 0] is still unbiased",
-    expected="every gradient component within 4.5 standard errors of the closed form",
+    statement="against the slides' reading: conservative Q-Prop with the authors' per-sample eta ="
+    " 1[A-hat A-bar > 0] is biased, because eta then depends on the action",
+    expected="some gradient component more than 4.5 standard errors from the closed form (eta = 1 stays within)",
     measured={
         "max_z": conservative["max_bias_z"],
         "relative_bias": conservative["relative_bias"],
         "variance_vs_eta_zero": conservative["variance_vs_eta_zero"],
     },
-    holds=bool(conservative["max_bias_z"] < 4.5),
+    holds=bool(conservative["max_bias_z"] > 4.5 and one["max_bias_z"] < 4.5),
 )
 recent(3)
 
 # %% [markdown]
 # In the Pendulum runs the critic is learned, so the control variate only helps as far as Ā correlates with
 # the GAE advantage. Each Q-Prop update records the correlation of Â and Ā and the variance ratio
-# Var(Â − ηĀ) / Var(Â) of the learning signal (1 = no reduction):
+# Var(Â − ηĀ) / Var(Â) of the learning signal (1 = no reduction). The conservative η = 1[ÂĀ > 0] shrinks
+# |Â − ηĀ| whatever Ā is, so a ratio below 1 cannot show that the critic helps (an earlier build counted a median
+# ratio below 1 as the reproduction). The claim now compares with a shuffled critic, whose
+# Ā is independent of Â: its correlation with Â is 0 by symmetry, so the critic carries information only if
+# the per-run mean correlation is above 0.
 
 # %%
 qprop_updates = updates[(updates["variant"] == "Q-Prop") & updates["var_ratio"].notna()]
@@ -536,33 +620,35 @@ if len(qprop_updates):
         ylabel="Var(Â − ηĀ) / Var(Â) per update",
     )
     print(qprop_updates[["cv_corr", "var_ratio", "eta_mean"]].describe().round(3).to_string())
-auc = evals[evals["variant"].isin(["TRPO", "Q-Prop"])].groupby(["variant", "seed"])["eval_return"].mean()
-paired = (auc["Q-Prop"] - auc["TRPO"]).to_numpy()
-paired_se = paired.std(ddof=1) / np.sqrt(len(paired)) if len(paired) > 1 else np.nan
-claims.check(
+
+# %%
+auc = per_run_mean(evals, "eval_return")  # per run: mean evaluation return over the run
+reproduce(
     "qprop_beats_trpo",
-    source="seed 003 slide 42; Gu et al. 2017 abstract ('substantial gains in sample efficiency')",
-    min_scale="default",
-    statement="conservative Q-Prop is more sample-efficient than TRPO (here: Pendulum-v1)",
-    expected="mean evaluation return over the run (area under the curve), paired by seed: Q-Prop - TRPO > 2 SE",
+    PLANNED["qprop_beats_trpo"][2].decide(
+        runs_of(auc, "Q-Prop"), runs_of(auc, "TRPO"), names=("Q-Prop", "TRPO")
+    ),
     measured={
-        "auc_trpo": auc["TRPO"].mean(),
-        "auc_qprop": auc["Q-Prop"].mean(),
-        "paired_diff": paired.mean(),
-        "se": paired_se,
-        "median_steps_trpo": reached_label(median_steps["TRPO"]),
-        "median_steps_qprop": reached_label(median_steps["Q-Prop"]),
+        "auc_trpo": float(runs_of(auc, "TRPO").mean()),
+        "auc_qprop": float(runs_of(auc, "Q-Prop").mean()),
+        "median_steps_trpo": reached_label(reach_summary["median_steps"]["TRPO"]),
+        "median_steps_qprop": reached_label(reach_summary["median_steps"]["Q-Prop"]),
     },
-    holds=bool(paired.mean() > 2 * paired_se) if len(paired) > 1 else None,
+    figure="pendulum_all_methods",
 )
-claims.check(
+critic_corr = per_run_mean(qprop_updates, "cv_corr")  # per run: mean corr(Â, Ā) over the critic's updates
+reproduce(
     "qprop_variance_in_runs",
-    source="seed 003 slide 47",
-    min_scale="default",
-    statement="with a learned critic on Pendulum-v1 the control variate reduces the variance of the learning signal",
-    expected="median Var(A-hat - eta A-bar) / Var(A-hat) over all Q-Prop updates < 1",
-    measured=qprop_updates["var_ratio"].median() if len(qprop_updates) else None,
-    holds=bool(qprop_updates["var_ratio"].median() < 1) if len(qprop_updates) else None,
+    PLANNED["qprop_variance_in_runs"][2].decide(critic_corr, name="mean corr(Â, Ā)")
+    if len(critic_corr)
+    else None,
+    measured={
+        "mean corr(A-hat, A-bar)": float(critic_corr.mean()) if len(critic_corr) else None,
+        "median var ratio (conservative eta)": float(qprop_updates["var_ratio"].median())
+        if len(qprop_updates)
+        else None,
+    },
+    figure="qprop_variance_ratio",
 )
 recent(2)
 
@@ -571,42 +657,64 @@ recent(2)
 
 # %%
 print(f"notebook wall-clock: {time.perf_counter() - notebook_start:.0f} s")
-claims.write(out)
+nb.finish()
 claims.frame()
 
 # %% [markdown]
 # ## Discussion
-# **Equations (checked at every scale).** NAF's construction does what slide 18 says: for every random network
-# P(s) is positive definite, the grid maximiser of Q(s, ·) is μ(s) and Q(s, μ(s)) = V(s) exactly. On the
-# bandit the exact stochastic policy gradient approaches the DPG like σ² (slide 33; Silver et al. 2014), the
-# reparameterised SVG estimator and the likelihood-ratio estimator agree with the closed form, and the
-# likelihood ratio's per-sample spread grows like 1/σ while the value gradient's stays bounded — the
-# "low-variance" side of slide 35 (110 times smaller at σ = 0.01). Q-Prop's Taylor control variate leaves the
-# gradient unbiased with η = 1 and cuts its variance by a factor of about 8 when the critic is exact.
-# **Not reproduced:** *adaptive* Q-Prop as the authors' code implements it (slide 48: η = 1[ÂĀ > 0] or
-# sign(ÂĀ), decided per sample) is biased, because η then depends on the action: on the bandit the mean of the
-# conservative estimate misses the exact gradient by 9% of its norm (one component by 18 standard errors), the
-# aggressive one by 17%, while η = 1 misses by 2%, its Monte Carlo noise. The paper's unbiasedness argument
-# holds for an η(s) that depends on the state only.
-#
-# **Learning, at default scale (3 seeds; the claims table has the numbers).** DDPG, SB3's DDPG, SVG(0) and
-# NAF all pass −200 on Pendulum-v1 after a median of 6,000-7,000 env steps (1,000 of them random warm-up) and
-# end near −160, the level of rl-zoo's DDPG/TD3/SAC agents (−150 … −157 at 20k steps). TRPO and Q-Prop need an
-# order of magnitude more: their mean curves cross −200 only after about 80k steps, and only 1 of 3 seeds of
-# each had an evaluation above −200 within 100k steps (final mean −178 for both, against the zoo's TRPO −175
-# at 100k, which uses gSDE). This is the lecture's contrast between sample-efficient off-policy value
-# gradients and on-policy policy gradients (slides 25, 35). pglab's DDPG and Stable-Baselines3's DDPG agree
-# (−160.1 vs −160.5 final; a unit test also replays SB3's update exactly); with 3 seeds the test is weak (2 SE
-# ≈ 100), the unit test is the strong check. NAF was as fast as DDPG here (the NAF paper's advantage was on
-# robotic manipulation tasks). **Not reproduced:** Q-Prop's sample-efficiency gain over TRPO. Over the run,
-# conservative Q-Prop's mean evaluation return exceeds TRPO's by 6.8 ± 5.3 (paired by seed), within noise, and
-# the two curves are nearly identical. The learned critic's Taylor expansion correlates only weakly with the
-# GAE advantages (median correlation 0.06), so the control variate removes just 6% of the learning signal's
-# variance (`qprop_variance_in_runs`), and TRPO's KL constraint caps each step anyway. (Until the critic starts
-# training at 10k steps Q-Prop is TRPO exactly, so the two curves coincide there by construction.) The paper's gains are on
-# MuJoCo locomotion with larger batches and one critic step per env step (here 0.25 at default scale);
-# Pendulum with γ = 0.9 is a short-horizon task whose GAE advantages are already accurate.
-#
+
+# %%
+said = {c.id: c for c in claims.items}
+aggressive = qprop_table.set_index("eta").loc["aggressive"]
+markdown(
+    "**Equations (checked at every scale).** NAF's construction does what slide 18 says: for every random"
+    " network P(s) is positive definite, the grid maximiser of Q(s, ·) is μ(s) and Q(s, μ(s)) = V(s). On the"
+    f" bandit the exact stochastic policy gradient approaches the DPG like σ^{slope:.2f} (slide 33; Silver et"
+    " al. 2014), the reparameterised SVG estimator and the likelihood-ratio estimator agree with the closed"
+    " form, and the likelihood ratio's per-sample spread grows like 1/σ while the value gradient's stays"
+    f" bounded, {ratio.iloc[-1]:.0f} times smaller at σ = {bandit['sigma'].iloc[-1]:g} (slide 35). Q-Prop's"
+    f" Taylor control variate leaves the gradient unbiased with η = 1 and cuts its variance by a factor of"
+    f" {1 / one['variance_vs_eta_zero']:.1f} when the critic is exact. *Adaptive* Q-Prop as the authors' code"
+    " implements it (slide 48: η = 1[ÂĀ > 0] or sign(ÂĀ), per sample) is biased, because η then depends on"
+    f" the action: the conservative estimate misses the exact gradient by {conservative['relative_bias']:.0%}"
+    f" of its norm (one component by {conservative['max_bias_z']:.0f} standard errors), the aggressive one by"
+    f" {aggressive['relative_bias']:.0%}, while η = 1 misses by {one['relative_bias']:.0%}, its Monte Carlo"
+    " noise (`conservative_eta_biased`, a check against the exact gradient:"
+    f" {said['conservative_eta_biased'].verdict}; it was `conservative_eta_unbiased`, not reproduced, before"
+    " checks and reproductions were told apart). The unbiasedness argument holds for an η(s) of the state only."
+)
+
+# %%
+final_means = scalars.groupby("variant")["final_eval_return"].mean()
+match_claim, corr_claim = said["ddpg_matches_sb3"], said["qprop_variance_in_runs"]
+
+
+def verdict(claim_id: str) -> str:
+    c = said[claim_id]
+    ci = f", 95% CI [{c.interval[0]:.4g}, {c.interval[1]:.4g}]" if c.interval else ""
+    return f"*{c.verdict}* (n = {c.n}{ci})"
+
+
+markdown(
+    f"**Learning, at default scale ({SEEDS} seeds per method; {MATCH_SEEDS} for the two DDPGs).** Median env"
+    f" steps to −200: {', '.join(f'{k} {reached_label(v)}' for k, v in reach_summary['median_steps'].items())};"
+    f" runs reaching it: {', '.join(f'{k} {r.reached}/{r.runs}' for k, r in reach_summary.iterrows())}. Final"
+    f" mean returns: {', '.join(f'{k} {v:.0f}' for k, v in final_means.items())} (rl-zoo at 20k steps: DDPG"
+    " −152, SAC −157; TRPO −175 at 100k with gSDE). Off-policy value gradients learn in fewer env steps than"
+    f" TRPO: {verdict('off_policy_sample_efficient')}; NAF faster than DDPG: {verdict('naf_vs_ddpg')}."
+    f" pglab's DDPG against SB3's (±{MATCH.margin:g}): final {match_claim.measured['pglab']:.1f} vs"
+    f" {match_claim.measured['sb3']:.1f}, difference CI {match_claim.measured['diff CI']}, interval verdict"
+    f" *{match_claim.measured['interval verdict']}* (the unit test that replays SB3's update is the strong"
+    f" check). Q-Prop against TRPO (paired by seed): {verdict('qprop_beats_trpo')}. The learned critic's"
+    f" Taylor term correlates with the GAE advantages at {corr_claim.measured['mean corr(A-hat, A-bar)']}"
+    f" on average over runs, against 0 for a shuffled critic: {verdict('qprop_variance_in_runs')}. Until the"
+    f" critic trains ({QPROP_WARMUP:,} transitions) Q-Prop is TRPO exactly, so the curves coincide there by"
+    " construction. The paper's gains are on MuJoCo locomotion with larger batches and one critic step per"
+    f" env step (here {QPROP_RATIO}); Pendulum with γ = 0.9 is a short-horizon task whose GAE advantages are"
+    " already accurate."
+)
+
+# %% [markdown]
 # **Differences from the sources.** The lecture gives no hyperparameters; ours are rl-zoo's for Pendulum-v1
 # (DDPG, TRPO) and rllab++'s defaults for the Q-Prop critic, with smaller networks, warm-up and critic update
 # ratio at default scale to fit the CPU budget (the paper scale restores them). TRPO uses KL(π_old ‖ π_θ) as

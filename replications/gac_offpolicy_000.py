@@ -36,7 +36,8 @@
 # %% tags=["parameters"]
 from pglab.experiment import scaled
 
-N_RUNS = scaled(smoke=4, default=30, paper=30)  # runs per corridor / Imani variant (reference §5: >= 30)
+N_RUNS = scaled(smoke=4, default=20, paper=30)  # runs per corridor / Imani variant (reference §5: >= 30;
+# default 20 to fit the 2-core budget)
 WORKERS = scaled(smoke=1, default=None, paper=None)  # sweep processes (None: PGLAB_WORKERS or all cores);
 # smoke runs are too small to pay for starting worker processes
 CORRIDOR_STEPS = scaled(smoke=10_000, default=1_000_000, paper=20_000_000)  # behaviour steps per run
@@ -702,18 +703,19 @@ markdown(
     f" same algorithm (±0.01): {said['corridor_online_matches_analytic'].verdict}. Linear Q-learning ended"
     f" ε-greedy in {at_eps_greedy} of {N_RUNS} runs ({said['q_learning_deterministic'].verdict})."
     f"\n\n**θ→2θ ({THETA_RUNS} runs).** Off-PAC(λ = 0) with a GTD critic does not reach the optimum:"
-    f" {verdict('theta_offpac_gtd_fails')}; its policy does not settle but oscillates, in phase across runs"
-    " (F3), around the stochastic point where its advantage estimate 1 + γw of a1 vanishes (w = −1/γ ="
+    f" {verdict('theta_offpac_gtd_fails')}; it is pulled towards the stochastic point where its advantage"
+    " estimate 1 + γw of a1 vanishes (w = −1/γ ="
     f" {-1 / 0.9:.2f}); the last-10% means are π(a1|s1) = {said['theta_offpac_gtd_fails'].measured['mean pi(a1|s1)']:.2f},"
     f" π(a1|s2) = {said['theta_offpac_gtd_fails'].measured['mean pi(a1|s2)']:.2f}, median final"
-    f" w = {gtd_row['median_final_w']:.2f}. The reference notes' plateau near (0.75, 0.90) and w ≈ −1.1 are"
-    " shown, not tested: an oscillating policy has no single value to be near. The deck's plain TD(0) critic"
+    f" w = {gtd_row['median_final_w']:.2f}. F3 shows whether the policy settles there or oscillates around it;"
+    " the reference notes' plateau near (0.75, 0.90) and w ≈ −1.1 are reported, not tested (an earlier"
+    " expected text named them without testing them). The deck's plain TD(0) critic"
     f" diverges: {verdict('theta_offpac_td_diverges')} (in log10 |w|); GAC(0.9) reaches the optimal policy with"
     f" a bounded critic: {verdict('theta_gac_succeeds')}."
     f"\n\n**Imani counterexample ({N_RUNS} runs).** Exact v(s0) of the target policies: "
     + ", ".join(f"{v} {runs_of(imani_runs, v).mean():.2f}" for v in imani_configs)
-    + f" (optimum 2): {verdict('imani_offpac_vs_gac')}; the emphasis term does it, since Degris' λ alone"
-    " does not."
+    + f" (optimum 2): {verdict('imani_offpac_vs_gac')}; GAC(0.9) differs from Degris' Off-PAC(0.9) only by"
+    " the emphasis F of its actor trace."
 )
 
 # %%
@@ -731,7 +733,7 @@ markdown(
     f" ({FAILED_RUNS} runs each, not claims): "
     + "; ".join(f"{v} {runs_of(pendulum_runs, v).mean():.0f}" for v in tuning_failures)
     + ". Earlier builds judged `pendulum_stands` against −400, just below the measured GAC(0.5) median; the"
-    " threshold now comes from the task. GAC shows no advantage over Off-PAC on either control task here."
+    " threshold now comes from the task."
 )  # fmt: skip
 
 # %% [markdown]
