@@ -400,8 +400,9 @@ eval_curves(
 )
 
 # %% [markdown]
-# Samples to threshold: the first evaluation at or above −200 (runs that never get there count as their whole
-# budget, a lower bound, and are marked "not reached").
+# Samples to threshold: the first evaluation at or above −200. The bars show runs that never get there at
+# their own budget (a lower bound) and say how many reached it; the claims count them at the largest budget
+# of all arms (100k steps), so a short budget earns no arm a smaller number.
 
 # %%
 reach = steps_to_threshold(evals, THRESHOLD)
@@ -723,6 +724,11 @@ markdown(
 # residual) and uses the control variate only once its critic trains (after 10k transitions). NAF has
 # separate V, μ and L networks (rllab++'s default); with a shared trunk μ saturated at the action bound in a
 # first trial. SVG(0) squashes actions with tanh and uses DDPG's target actor.
+#
+# **Runs.** 3 seeds per method at default scale (5 for the two DDPGs), against the ≥ 10 of the project's
+# rule: a DDPG/SVG(0)/NAF run costs 20-40 s of CPU (timed here, under load), an SB3 DDPG run about twice
+# that, and the notebook's share of the 2-core budget is about 5 minutes. The intervals say what so few runs
+# can decide; most orderings between similar methods come out inconclusive at this n (`statistics.md`).
 #
 # **Not checked.** The lecture's MuJoCo tasks (1M-step runs are out of a CPU budget), MountainCarContinuous-v0
 # (an exploration problem: the zoo's DDPG needs Ornstein-Uhlenbeck noise and 300k steps), SB3's TD3/SAC
