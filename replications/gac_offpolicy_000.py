@@ -399,7 +399,9 @@ display(imani_table.round(4))
 # documented in `pglab.algos.offpolicy_control` (a reconstruction: the deck gives none; chosen on seeds 0–1,
 # evaluated here on seeds from 100). The deck evaluates every 100 behaviour episodes; at default scale this
 # notebook trains 50 episodes and evaluates every 5 (the target policies of the previous build's 100-episode
-# runs had settled after 30; the paper budget is 1000 episodes, every 100).
+# runs had settled after 30; the paper budget is 1000 episodes, every 100). The tuning grid, not re-run here:
+# α ∈ {0.5, 0.1, 0.01} × β ∈ {0.1, 0.01, 0.001}, extended where the best lay on its edge (β ∈ {0.5, 2}; for
+# GAC(0.9) also α = 0.001, β = 10⁻⁴ and a GTD critic), each scored by the mean steps-to-goal over 15 episodes.
 
 # %%
 mc_configs = figure5_configs(behaviour_episodes=MC_EPISODES, eval_every=MC_EVAL_EVERY)
@@ -436,7 +438,9 @@ display(mc_table.round(3))
 # `pglab.algos.offpolicy_control` (reconstruction, chosen on single runs at low seeds). Two variants failed
 # in that tuning and are run again here on the evaluation seeds (fewer runs, `FAILED_RUNS`): GAC(λ = 0.9)
 # at GAC(0.5)'s step sizes, and Off-PAC with γ = 0.99. The deck gives no numbers; the claim uses the −200
-# of rl-zoo's "solved" band for Pendulum-v1.
+# of rl-zoo's "solved" band for Pendulum-v1. What the tuning found (single runs, not re-run here): α ≤ 0.02
+# let σ grow while the critic lagged; α ≥ 0.1 let the critic diverge and threw μ outside [−2, 2]; GAC(0.5)
+# collapsed or oscillated at β = 0.001.
 
 # %%
 pendulum_configs = figure6_configs(behaviour_episodes=PENDULUM_EPISODES, eval_every=PENDULUM_EVAL_EVERY)
