@@ -284,7 +284,7 @@ recent(1)
 # `replications/gac_offpolicy_000` runs the full λ sweep for longer.
 
 # %%
-corridor_budget = dict(alpha=1e-3, beta=3e-5, total_steps=CORRIDOR_STEPS, trace_every=TRACE_EVERY)
+corridor_budget = dict(alpha=1e-3, beta=3e-5, total_timesteps=CORRIDOR_STEPS, trace_every=TRACE_EVERY)
 learners = {
     "GAC(λ=0)": (GACConfig(lam=0.0, critic="td", **corridor_budget), 0.0, "gac"),
     "GAC(λ=0.9)": (GACConfig(lam=0.9, critic="td", **corridor_budget), 0.9, "gac"),
@@ -420,7 +420,7 @@ recent(1)
 
 # %%
 theta_budget = dict(
-    env_id="pglab/ThetaTwoTheta-v0", gamma=0.9, total_steps=THETA_STEPS, trace_every=TRACE_EVERY
+    env_id="pglab/ThetaTwoTheta-v0", gamma=0.9, total_timesteps=THETA_STEPS, trace_every=TRACE_EVERY
 )
 theta_configs = {
     "Off-PAC, TD critic": OffPACConfig(lam=0.0, critic="td", alpha=5e-4, beta=5e-4, **theta_budget),

@@ -3,22 +3,18 @@
 Linear numpy policies (top of this file): a softmax with action-specific weights on state features and a
 Gaussian with linear mean and log-standard-deviation. They are batched over any leading axes (e.g. runs),
 so one object serves the exact finite-MDP tools (:mod:`pglab.mdp`) and the vectorised online learners
-(:mod:`pglab.algos.offpolicy`). Parameters are arrays of shape ``(..., *policy.param_shape)``.
+(:mod:`pglab.algos.offpolicy.tabular`). Parameters are arrays of shape ``(..., *policy.param_shape)``.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from pglab.validation import check_int
+
 # --------------------------------------------------------------------------------------------------
 # Linear numpy policies
 # --------------------------------------------------------------------------------------------------
-
-
-def _check_size(value: int, name: str) -> int:
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
-        raise ValueError(f"{name} must be a positive int, got {value!r}")
-    return int(value)
 
 
 class LinearSoftmaxPolicy:
@@ -30,8 +26,8 @@ class LinearSoftmaxPolicy:
     discrete = True
 
     def __init__(self, n_actions: int, n_features: int) -> None:
-        self.n_actions = _check_size(n_actions, "n_actions")
-        self.n_features = _check_size(n_features, "n_features")
+        self.n_actions = check_int(type(self).__name__, "n_actions", n_actions, 1)
+        self.n_features = check_int(type(self).__name__, "n_features", n_features, 1)
         self.param_shape = (self.n_actions, self.n_features)
         self._actions = np.arange(self.n_actions)
 
@@ -87,7 +83,7 @@ class LinearGaussianPolicy:
     discrete = False
 
     def __init__(self, n_features: int) -> None:
-        self.n_features = _check_size(n_features, "n_features")
+        self.n_features = check_int(type(self).__name__, "n_features", n_features, 1)
         self.param_shape = (2, self.n_features)
 
     def mean_std(self, theta: np.ndarray, phi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -121,7 +117,7 @@ class LinearGaussianPolicy:
 # Torch MLP policies and value functions (REINFORCE, one-step actor-critic)
 # --------------------------------------------------------------------------------------------------
 # Weights are drawn from a numpy Generator (not torch's global RNG), so that the batched numpy engine
-# (pglab.algos.batched) can draw exactly the same initial parameters for every run.
+# (pglab.algos.reinforce.batched) can draw exactly the same initial parameters for every run.
 
 import torch  # noqa: E402  (torch is needed only by this section)
 from torch import nn  # noqa: E402

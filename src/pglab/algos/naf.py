@@ -11,7 +11,7 @@ no maximisation: y = r + gamma (1 - terminated) V_w-(s'), with a Polyak-averaged
 (y - Q_w(s, a))^2 trains all three heads. Exploration adds Gaussian noise to mu(s), as DDPG does.
 
 Everything else -- replay, schedule, evaluation, the defaults of :class:`NAFConfig` -- is the off-policy loop of
-:mod:`pglab.algos.ddpg`, so NAF and DDPG differ only in how the critic is parameterised and what the actor is.
+:mod:`pglab.algos.common.off_policy` (DDPG's too), so NAF and DDPG differ only in how the critic is parameterised and what the actor is.
 """
 
 from __future__ import annotations
@@ -26,12 +26,14 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from pglab.algos.ddpg import Batch, OffPolicyConfig, adam, hard_copy, mlp, obs_tensor, polyak_update
+from pglab.algos.common.off_policy import OffPolicyConfig
+from pglab.algos.common.replay import Batch
+from pglab.algos.common.torch_nets import adam, hard_copy, mlp, obs_tensor, polyak_update
 
 
 @dataclass(frozen=True)
 class NAFConfig(OffPolicyConfig):
-    """NAF on the off-policy loop of :mod:`pglab.algos.ddpg`. Defaults are DDPG's (zoo Pendulum-v1), so the two
+    """NAF on the off-policy loop of :mod:`pglab.algos.common.off_policy`. Defaults are DDPG's (zoo Pendulum-v1), so the two
     compare at equal budgets; the NAF paper's own per-task settings were not retrieved (reference §2.3)."""
 
     label: ClassVar[str] = "NAF"
@@ -44,12 +46,12 @@ class NAFNetwork(nn.Module):
     """Q(s, a) = V(s) - 1/2 (a - mu(s))^T L(s) L(s)^T (a - mu(s)) with separate ReLU MLPs for V, mu and L
     (rllab++'s ``NAFMLPQFunction`` with its default ``action_merge_layer=0``: no shared layers)."""
 
-    def __init__(self, obs_dim: int, act_dim: int, net_arch: tuple[int, ...]) -> None:
+    def __init__(self, obs_dim: int, act_dim: int, hidden_sizes: tuple[int, ...]) -> None:
         super().__init__()
         self.obs_dim, self.act_dim = obs_dim, act_dim
-        self.v_net = mlp((obs_dim, *net_arch, 1))
-        self.mu_net = mlp((obs_dim, *net_arch, act_dim), output=nn.Tanh())
-        self.l_net = mlp((obs_dim, *net_arch, act_dim * (act_dim + 1) // 2))
+        self.v_net = mlp((obs_dim, *hidden_sizes, 1))
+        self.mu_net = mlp((obs_dim, *hidden_sizes, act_dim), output=nn.Tanh())
+        self.l_net = mlp((obs_dim, *hidden_sizes, act_dim * (act_dim + 1) // 2))
         rows, cols = torch.tril_indices(act_dim, act_dim)
         self.register_buffer("rows", rows, persistent=False)
         self.register_buffer("cols", cols, persistent=False)
@@ -87,7 +89,7 @@ class NAFAgent:
 
     def __init__(self, cfg: OffPolicyConfig, obs_dim: int, act_dim: int) -> None:
         self.gamma, self.tau, self.noise_std, self.act_dim = cfg.gamma, cfg.tau, cfg.action_noise_std, act_dim
-        self.q = NAFNetwork(obs_dim, act_dim, cfg.net_arch)
+        self.q = NAFNetwork(obs_dim, act_dim, cfg.hidden_sizes)
         self.q_target = hard_copy(self.q)
         self.opt = adam(self.q.parameters(), cfg.learning_rate)
 

@@ -16,7 +16,8 @@ import pandas as pd
 import torch
 
 import pglab  # noqa: F401  (registers pglab/ContinuousCartPole-v0)
-from pglab.algos.reinforce import ReinforceConfig, discounted_returns, env_action, make_policy, run_generators
+from pglab.algos.common.episodic import discounted_returns, env_action, make_policy, run_generators
+from pglab.algos.reinforce import ReinforceConfig
 from pglab.seeding import eval_seed
 
 
@@ -72,7 +73,7 @@ def initial_policy(config: ReinforceConfig, seed: int):
     """
     init_rng, action_rng = run_generators(seed)
     env = gym.make(config.env_id)
-    policy = make_policy(env, config.hidden, config.init, config.sigma, config.learn_sigma, init_rng)
+    policy = make_policy(env, config.hidden_sizes, config.init, config.sigma, config.learn_sigma, init_rng)
     env.close()
     return policy, action_rng
 
