@@ -122,3 +122,83 @@ def test_covariance_ellipse_covers_95_percent_of_a_gaussian_sample():
     assert np.allclose(centre, [3.0, -1.0], atol=0.05)
     with pytest.raises(ValueError, match="at least 3 points"):
         covariance_ellipse(points[:2])
+
+
+def _runs_table(n_runs: int) -> pd.DataFrame:
+    rows = [
+        {"variant": "up", "seed": s, "episode": e, "return": float(e + 10 * s)}
+        for s in range(n_runs)
+        for e in range(20)
+    ]
+    return pd.DataFrame(rows)
+
+
+def test_learning_curve_shows_individual_runs_below_five(tmp_path):
+    learning_curve(_runs_table(2), tmp_path / "few", title="t")
+    few = pd.read_csv(tmp_path / "few.csv")
+    # two runs: no band, each run's curve kept; run 1 is run 0 shifted by 10, the mean halfway
+    assert few["ci_low"].isna().all() and few["ci_high"].isna().all()
+    assert np.allclose(few["run_1"] - few["run_0"], 10.0) and np.allclose(few["mean"], few["run_0"] + 5.0)
+    learning_curve(_runs_table(5), tmp_path / "many", title="t")
+    many = pd.read_csv(tmp_path / "many.csv")
+    assert not any(c.startswith("run_") for c in many.columns)
+    assert (many["ci_low"] < many["mean"]).all() and (many["mean"] < many["ci_high"]).all()
+
+
+def _captured_figure(monkeypatch):
+    import pglab.plots as plots
+
+    captured = []
+    monkeypatch.setattr(plots.plt, "close", captured.append)
+    return captured
+
+
+def test_scatter_ellipses_draws_none_below_min_points_and_clips_to_the_feasible_range(tmp_path, monkeypatch):
+    from pglab.plots import scatter_ellipses
+
+    rng = np.random.default_rng(2)
+    df = pd.DataFrame(
+        {"x": rng.normal(10, 1, 12), "y": np.r_[np.full(6, 0.0), np.full(6, 500.0)], "g": ["a"] * 12}
+    )
+    captured = _captured_figure(monkeypatch)
+    scatter_ellipses(df, tmp_path / "s", title="t", x="x", y="y", hue="g", y_range=(0, 500), min_points=10)
+    scatter_ellipses(df.iloc[:5], tmp_path / "s5", title="t", x="x", y="y", hue="g", min_points=10)
+    clipped, too_few = ([ln for ln in fig.axes[0].get_lines() if len(ln.get_ydata()) > 2] for fig in captured)
+    # half the runs at 0, half at 500: the fitted ellipse reaches past both; clipped, it stays inside
+    (outline,) = clipped
+    assert outline.get_ydata().min() == 0.0 and outline.get_ydata().max() == 500.0
+    assert len(too_few) == 0
+    with pytest.raises(ValueError, match="min_points must be >= 3"):
+        scatter_ellipses(df, tmp_path / "bad", title="t", x="x", y="y", hue="g", min_points=2)
+
+
+def test_ellipse_outline_lies_on_the_ellipse():
+    from pglab.plots import ellipse_outline
+
+    points = ellipse_outline(np.array([1.0, 2.0]), 6.0, 2.0, 90.0)
+    # rotated by 90°: semi-axis 3 along y, 1 along x
+    assert np.allclose(((points[:, 0] - 1.0) / 1.0) ** 2 + ((points[:, 1] - 2.0) / 3.0) ** 2, 1.0)
+
+
+def test_censored_medians_count_failures_at_their_budget(tmp_path):
+    from pglab.plots import censored_bar_chart, censored_medians
+
+    df = pd.DataFrame(
+        {
+            "algo": ["a"] * 5 + ["b"] * 4,
+            "episode": [10, 20, 30, np.nan, np.nan, 5, np.nan, np.nan, np.nan],
+            "reached": [True, True, True, False, False, True, False, False, False],
+            "budget": [100] * 5 + [50] * 4,
+        }
+    )
+    table = censored_medians(df, x="algo", y="episode", reached="reached", budget="budget")
+    # a: 10, 20, 30, ≥100, ≥100 -> median 30 (3 of 5 solved: exact); solvers-only mean would say 20
+    # b: 5, ≥50, ≥50, ≥50 -> median 50, only a lower bound (1 of 4 solved)
+    assert table["median"].tolist() == [30.0, 50.0] and table["solved"].tolist() == [3, 1]
+    assert table["runs"].tolist() == [5, 4] and table["lower_bound"].tolist() == [False, True]
+    censored_bar_chart(
+        df, tmp_path / "c", title="t", x="algo", y="episode", reached="reached", budget="budget", ylabel="ep"
+    )
+    assert pd.read_csv(tmp_path / "c.csv")["median"].tolist() == [30.0, 50.0]
+    with pytest.raises(ValueError, match="column 'missing'"):
+        censored_medians(df, x="algo", y="missing", reached="reached", budget="budget")

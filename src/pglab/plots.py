@@ -1,7 +1,9 @@
 """Figures: one seaborn style, tidy DataFrames in, a PNG plus the CSV behind it out.
 
 Plots know nothing of algorithms. Learning curves smooth each run with a sliding window, then show the mean
-across runs with a 95% bootstrap band (resampling runs), so the band says how sure we are of the mean.
+across runs with a 95% bootstrap band (resampling runs), so the band says how sure we are of the mean. Below
+:data:`MIN_BAND_RUNS` runs a bootstrap band under-covers badly (reference ``statistics.md``), so the
+individual runs are drawn instead.
 """
 
 from __future__ import annotations
@@ -21,6 +23,10 @@ import pandas as pd  # noqa: E402
 import seaborn as sns  # noqa: E402
 
 PALETTE = "colorblind"
+#: Fewer runs than this: learning curves show each run instead of a bootstrap band (DESIGN.md, Figures).
+MIN_BAND_RUNS = 5
+#: Fewer points than this: no covariance ellipse (a bivariate normal fitted to a handful of runs is noise).
+MIN_ELLIPSE_POINTS = 10
 
 
 def use_style() -> None:
@@ -104,8 +110,10 @@ def learning_curve(
 ) -> Path | plt.Axes:
     """Mean learning curve per ``hue`` with a 95% bootstrap band over runs (``unit``).
 
-    Each run is smoothed with a sliding window of ``window`` points first. A marker shows where each
-    mean curve peaks; a dotted line marks ``max_return`` (legend: ``max_label``, e.g. "solved" for a threshold).
+    Each run is smoothed with a sliding window of ``window`` points first. With fewer than
+    :data:`MIN_BAND_RUNS` runs a hue shows its individual runs (thin lines, CSV columns ``run_<unit>``) beside
+    the mean instead of a band (``ci_low``/``ci_high`` are then empty). A marker shows where each mean curve
+    peaks; a dotted line marks ``max_return`` (legend: ``max_label``, e.g. "solved" for a threshold).
     Saves PNG + CSV at ``path`` unless ``ax`` is given.
     """
     for column in (x, y, hue, unit):
@@ -123,16 +131,23 @@ def learning_curve(
         if part.empty:
             continue
         grid, curves = smoothed_runs(part, x=x, y=y, unit=unit, window=window, max_points=max_points)
-        mean, low, high = bootstrap_mean_ci(curves, n_boot=n_boot)
         n_runs = curves.shape[0]
-        ax.plot(grid, mean, color=colors[label], label=f"{label} ({n_runs} runs)", lw=1.6)
-        ax.fill_between(grid, low, high, color=colors[label], alpha=0.2, lw=0)
+        table = pd.DataFrame({hue: label, x: grid, "runs": n_runs})
+        if n_runs >= MIN_BAND_RUNS:
+            mean, low, high = bootstrap_mean_ci(curves, n_boot=n_boot)
+            ax.fill_between(grid, low, high, color=colors[label], alpha=0.2, lw=0)
+            legend = f"{label} ({n_runs} runs, 95% CI)"
+        else:
+            mean, low, high = curves.mean(axis=0), np.full(len(grid), np.nan), np.full(len(grid), np.nan)
+            for run_id, curve in zip(sorted(part[unit].unique()), curves, strict=True):
+                ax.plot(grid, curve, color=colors[label], lw=0.8, alpha=0.45)
+                table[f"run_{run_id}"] = curve
+            legend = f"{label} (mean and each of {n_runs} runs)"
+        ax.plot(grid, mean, color=colors[label], label=legend, lw=1.6)
         if mark_best:
             best = int(np.argmax(mean))
             ax.plot(grid[best], mean[best], marker="*", ms=12, color=colors[label], mec="black", mew=0.6)
-        rows.append(
-            pd.DataFrame({hue: label, x: grid, "mean": mean, "ci_low": low, "ci_high": high, "runs": n_runs})
-        )
+        rows.append(table.assign(mean=mean, ci_low=low, ci_high=high))
     if max_return is not None:
         ax.axhline(max_return, ls=":", color="black", lw=1.2, label=f"{max_label} ({max_return:g})")
     ax.set_xlabel(xlabel or x.replace("_", " "))
@@ -273,6 +288,17 @@ def covariance_ellipse(
     return centre, float(width), float(height), angle
 
 
+def ellipse_outline(
+    centre: np.ndarray, width: float, height: float, angle: float, n_points: int = 200
+) -> np.ndarray:
+    """Points (n_points, 2) on the outline of the ellipse of :func:`covariance_ellipse`."""
+    t = np.linspace(0, 2 * np.pi, n_points)
+    a = np.radians(angle)
+    ex = centre[0] + width / 2 * np.cos(t) * np.cos(a) - height / 2 * np.sin(t) * np.sin(a)
+    ey = centre[1] + width / 2 * np.cos(t) * np.sin(a) + height / 2 * np.sin(t) * np.cos(a)
+    return np.column_stack([ex, ey])
+
+
 def scatter_ellipses(
     df: pd.DataFrame,
     path: str | os.PathLike,
@@ -285,10 +311,14 @@ def scatter_ellipses(
     xlabel: str | None = None,
     ylabel: str | None = None,
     logx: bool = False,
+    y_range: tuple[float, float] | None = None,
+    min_points: int = MIN_ELLIPSE_POINTS,
 ) -> Path:
-    """One point per run, coloured by ``hue``, with each group's 95% covariance ellipse (>= 3 points)."""
-    from matplotlib.patches import Ellipse
-
+    """One point per run, coloured by ``hue``, with the 95% covariance ellipse of each group of at least
+    ``min_points`` runs (fewer: points only). ``y_range`` is the feasible range of ``y`` (e.g. returns in
+    [0, 500]); an ellipse is clipped to it, since a normal fit knows no bounds."""
+    if min_points < 3:
+        raise ValueError(f"scatter_ellipses: min_points must be >= 3, got {min_points!r}")
     use_style()
     fig, ax = plt.subplots(figsize=(7.5, 5))
     groups = list(dict.fromkeys(df[hue]))
@@ -298,23 +328,99 @@ def scatter_ellipses(
         part = df.loc[df[hue] == group, [x, y]].to_numpy(dtype=float)
         if logx:
             part = np.column_stack([np.log10(part[:, 0]), part[:, 1]])
-        if len(part) < 3:
+        if len(part) < min_points:
             continue
-        centre, width, height, angle = covariance_ellipse(part)
-        if logx:  # draw the ellipse of log10(x) as a polygon in data coordinates
-            t = np.linspace(0, 2 * np.pi, 200)
-            a = np.radians(angle)
-            ex = centre[0] + width / 2 * np.cos(t) * np.cos(a) - height / 2 * np.sin(t) * np.sin(a)
-            ey = centre[1] + width / 2 * np.cos(t) * np.sin(a) + height / 2 * np.sin(t) * np.cos(a)
-            ax.plot(10**ex, ey, color=colors[group], lw=1.5)
-        else:
-            ax.add_patch(Ellipse(centre, width, height, angle=angle, fill=False, color=colors[group], lw=1.5))
+        outline = ellipse_outline(*covariance_ellipse(part))
+        if y_range is not None:
+            outline[:, 1] = np.clip(outline[:, 1], *y_range)
+        ax.plot(10 ** outline[:, 0] if logx else outline[:, 0], outline[:, 1], color=colors[group], lw=1.5)
     if logx:
         ax.set_xscale("log")
     ax.set_xlabel(xlabel or x)
     ax.set_ylabel(ylabel or y)
-    ax.set_title(title)
+    ax.set_title(f"{title}\n(95% covariance ellipse for groups of ≥ {min_points} runs)")
     ax.legend(fontsize="small")
     png = save(fig, path, df)
+    plt.close(fig)
+    return png
+
+
+def censored_medians(
+    df: pd.DataFrame, *, x: str, y: str, reached: str, budget: str, order: Sequence[str] | None = None
+) -> pd.DataFrame:
+    """Per ``x``: the median of ``y`` over all runs, a run that never reached the goal counted at its
+    ``budget`` (it needs at least that much: right-censored). Columns: ``x``, median, solved, runs, and
+    ``lower_bound`` (True when half or more of the runs failed, so the median is only "≥ median")."""
+    for column in (x, y, reached, budget):
+        if column not in df.columns:
+            raise ValueError(f"censored_medians: column {column!r} not in the table (has {list(df.columns)})")
+    order = list(order) if order is not None else list(dict.fromkeys(df[x]))
+    rows = []
+    for label in order:
+        part = df[df[x] == label]
+        if part.empty:
+            continue
+        solved = part[reached].astype(bool).to_numpy()
+        values = np.where(solved, part[y].to_numpy(dtype=float), part[budget].to_numpy(dtype=float))
+        rows.append(
+            {
+                x: label,
+                "median": float(np.median(values)),
+                "solved": int(solved.sum()),
+                "runs": len(values),
+                "lower_bound": bool(solved.sum() <= len(values) / 2),
+            }
+        )
+    return pd.DataFrame(rows)
+
+
+def censored_bar_chart(
+    df: pd.DataFrame,
+    path: str | os.PathLike,
+    *,
+    title: str,
+    x: str,
+    y: str,
+    reached: str,
+    budget: str,
+    ylabel: str,
+    order: Sequence[str] | None = None,
+) -> Path:
+    """Time-to-goal bars that count failures: the median per ``x`` of :func:`censored_medians`, labelled
+    "k/n solved" (hatched and "≥" when the median is only a lower bound), with every run as a point (open
+    markers at the budget for runs that never reached the goal)."""
+    use_style()
+    data = censored_medians(df, x=x, y=y, reached=reached, budget=budget, order=order)
+    fig, ax = plt.subplots(figsize=(max(5, 1.4 * len(data)), 4.2))
+    colors = sns.color_palette(PALETTE, len(data))
+    for i, row in data.iterrows():
+        ax.bar(i, row["median"], color=colors[i], alpha=0.6, hatch="//" if row["lower_bound"] else None)
+        part = df[df[x] == row[x]]
+        solved = part[reached].astype(bool).to_numpy()
+        jitter = np.linspace(-0.25, 0.25, len(part)) if len(part) > 1 else np.zeros(1)
+        ax.scatter(i + jitter[solved], part.loc[solved, y], color="black", s=14, zorder=3)
+        ax.scatter(
+            i + jitter[~solved],
+            part.loc[~solved, budget],
+            facecolors="none",
+            edgecolors="black",
+            s=22,
+            zorder=3,
+        )
+        prefix = "≥ " if row["lower_bound"] else ""
+        ax.annotate(
+            f"{prefix}{row['median']:.3g}\n{row['solved']}/{row['runs']} solved",
+            (i, row["median"]),
+            ha="center",
+            va="bottom",
+            fontsize="small",
+            xytext=(0, 3),
+            textcoords="offset points",
+        )
+    ax.set_xticks(range(len(data)), data[x])
+    ax.set_ylabel(f"{ylabel} (median; failures at budget, open circles)")
+    ax.set_title(title)
+    ax.tick_params(axis="x", rotation=20)
+    png = save(fig, path, data)
     plt.close(fig)
     return png
