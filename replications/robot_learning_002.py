@@ -26,7 +26,7 @@
 # are read from the results store by `replications/ppo_vs_sac_002.py` (same configs, same seeds).
 
 # %% tags=["parameters"]
-from pglab.experiment import figure_dir, scaled
+from pglab.experiment import scaled
 
 RUNS = scaled(smoke=2, default=30, paper=30)  # runs per variant (seed 002: 30)
 EPISODES = scaled(smoke=30, default=2_000, paper=50_000)  # episodes per run (seed 002: 50,000)
@@ -40,22 +40,98 @@ CORES = 2  # this machine's cores, for the same projection
 
 # %%
 import time
+from functools import partial
 
 import numpy as np
 import pandas as pd
-import torch
 
 from pglab.algos.reinforce import seed_002_variants
-from pglab.claims import Claims
-from pglab.plots import bar_chart, learning_curve, scatter_ellipses
 from pglab.analysis.ppo_vs_sac_002 import REINFORCE_FAMILY, projected_env_steps, run_summary
+from pglab.analysis.robot_learning_002 import ClaimSpec, Comparison, claims_table, record, verdict_of
+from pglab.notebook import markdown, start_notebook
+from pglab.plots import bar_chart, learning_curve, scatter_ellipses
+from pglab.stats import Ordering, Threshold, final_performance
 from pglab.sweep import run_sweep
 
-torch.set_num_threads(1)
-NOTEBOOK = "robot_learning_002"
-out = figure_dir(NOTEBOOK)
+nb = start_notebook("robot_learning_002")
+out = nb.out
 variants = seed_002_variants(EPISODES)
 ORDER = list(variants)
+CONSTANT = ["B=20", "B=50", "B=80"]
+
+# %% [markdown]
+# ## The claims and their rules, declared before any run
+# Each claim is decided on one number per run: its **final return** (`pglab.stats.final_performance`: mean
+# training return over the last 10% of its episodes) or its **test return** (mean of 100 deterministic
+# episodes after training). All variants train in one batched engine on the same seeds, each seed driving the
+# same env stream in every variant, so comparisons between variants are **paired by seed** (95% BCa bootstrap
+# of the per-seed differences). "Solved" is the env's `reward_threshold` 475 (`pglab/ContinuousCartPole-v0`
+# registers CartPole-v1's). Seed 002 gives no ± for its curves, so no claim here is an equivalence. The
+# claim `rises_with_B` is the one rule for "a larger constant baseline learns better"; lab01's `larger_B_better`
+# cites it. The plateau is decided on the per-seed gains (B=50 − B=20 and B=80 − B=50 of the final return).
+
+# %%
+PAIRED = Ordering(paired=True)
+UNSOLVED = Threshold(475.0, "the env's reward_threshold (CartPole-v1's 475)", above=False)
+on_final = partial(ClaimSpec, quantity="final return", figure="fig1_average_reward")
+FIG1_CLAIMS = [
+    on_final(
+        "naive_fails",
+        "seed 002 Fig. 1",
+        "the naive version (no baseline) does not learn effectively: the worst variant, and far from solved",
+        parts=(
+            *(Comparison(PAIRED, v, "no baseline") for v in ORDER[1:]),
+            Comparison(UNSOLVED, "no baseline"),
+        ),
+    ),
+    on_final(
+        "standardized_slightly_better",
+        "seed 002 Fig. 1",
+        "standardizing the returns is slightly better than no baseline but does not solve the task",
+        parts=(Comparison(PAIRED, "standardized", "no baseline"), Comparison(UNSOLVED, "standardized")),
+    ),
+    on_final(
+        "constant_best",
+        "seed 002 Fig. 1",
+        "a constant baseline gives the best variant: every B beats standardized returns (the better other one)",
+        parts=tuple(Comparison(PAIRED, b, "standardized") for b in CONSTANT),
+    ),
+    on_final(
+        "rises_with_B",
+        "seed 002 Fig. 1, text",
+        "reward rises with the baseline value B",
+        parts=(Comparison(PAIRED, "B=50", "B=20"), Comparison(PAIRED, "B=80", "B=50")),
+    ),
+    on_final(
+        "plateau_near_80",
+        "seed 002 Fig. 1, text",
+        "the improvement saturates near B = 80: the gain from 50 to 80 is smaller than from 20 to 50",
+        parts=(Comparison(PAIRED, "gain 20→50", "gain 50→80"),),
+    ),
+]
+
+# %%
+CLAIM_SPECS = [
+    *FIG1_CLAIMS,
+    ClaimSpec(
+        "test_ordering",
+        "seed 002 Fig. 2",
+        "test returns follow the same ordering: no baseline < standardized < every constant baseline",
+        "test return",
+        (
+            Comparison(PAIRED, "standardized", "no baseline"),
+            *(Comparison(PAIRED, b, "standardized") for b in CONSTANT),
+        ),
+        figure="fig2_test_return",
+    ),
+    on_final(
+        "not_solved",
+        "seed 002 Fig. 2 / Sec. 3",
+        "no REINFORCE variant solves the task",
+        parts=tuple(Comparison(UNSOLVED, v) for v in ORDER),
+    ),
+]
+claims_table(CLAIM_SPECS)
 
 # %% [markdown]
 # ## Runs
@@ -66,13 +142,16 @@ ORDER = list(variants)
 t0 = time.perf_counter()
 sweep = run_sweep(variants, range(RUNS), workers=WORKERS, progress=False, desc="REINFORCE 002")
 sweep_wall = time.perf_counter() - t0
+nb.record_runs("REINFORCE 002", sweep)
 episodes = sweep.episodes
 print(f"{len(sweep.runs)} runs, {sweep.trained} trained now, sweep took {sweep_wall:.0f} s")
 
 # %% [markdown]
 # ## Fig. 1: average total reward
 # Each run's returns are averaged over a sliding window of `WINDOW` episodes, then averaged over the runs
-# (band: 95% bootstrap over runs). A star marks each variant's best average; the dotted line is the 500-step cap.
+# (band: 95% bootstrap over runs). A star marks where each mean curve peaks; the dotted line is the 500-step
+# cap. The table gives each variant's final return (the claims' statistic), its test return and the runs
+# whose test return is 500.
 
 # %%
 learning_curve(
@@ -86,25 +165,28 @@ learning_curve(
     xlabel="episode",
     ylabel="total reward per episode",
 )
-mean_curve = episodes.pivot_table(index="episode", columns="variant", values="return", aggfunc="mean")[ORDER]
-smooth = mean_curve.rolling(WINDOW, min_periods=WINDOW).mean()
-best_avg = smooth.max()
-last_avg = smooth.iloc[-1]
-summary = run_summary(sweep, REINFORCE_FAMILY)
-test_by_variant = summary.groupby("variant")["test_mean_return"].mean()[ORDER]
-fig1_table = pd.DataFrame(
+final = final_performance(episodes)
+gains = pd.concat(
     {
-        f"best {WINDOW}-episode average": best_avg,
-        "episode of best": smooth.idxmax(),
-        f"last {WINDOW}-episode average": last_avg,
-        "mean test return (100 deterministic episodes)": test_by_variant,
-        "runs with test return 500": summary.groupby("variant")["test_mean_return"].apply(
-            lambda s: int((s >= 500).sum())
-        )[ORDER],
+        "gain 20→50": final.xs("B=50", level=0) - final.xs("B=20", level=0),
+        "gain 50→80": final.xs("B=80", level=0) - final.xs("B=50", level=0),
     }
-).round(1)
+)
+summary = run_summary(sweep, REINFORCE_FAMILY)
+test = summary.set_index(["variant", "seed"])["test_mean_return"]
+fig1_table = (
+    pd.DataFrame(
+        {
+            "final return (mean over runs)": final.groupby(level=0).mean(),
+            "final return (SD over runs)": final.groupby(level=0).std(),
+            "mean test return": test.groupby(level=0).mean(),
+            "runs with test return 500": test.groupby(level=0).apply(lambda s: int((s >= 500).sum())),
+        }
+    )
+    .loc[ORDER]
+    .round(1)
+)
 fig1_table
-
 # %% [markdown]
 # ## Fig. 2 (REINFORCE half): reward against wall-clock time per run
 # The batched engine trains many runs in lockstep in one process, so a run is charged the engine's measured
@@ -121,6 +203,7 @@ scatter_ellipses(
     hue="variant",
     xlabel="training wall-clock per run [s]",
     ylabel="mean test return (100 episodes)",
+    y_range=(0, 500),
 )
 bar_chart(
     summary,
@@ -165,118 +248,73 @@ check
 
 # %% [markdown]
 # ## Claims
+# The batched engine's equality with the one-run loop is a check; every statement of seed 002 is decided by
+# its rule declared above.
 
 # %%
-claims = Claims(NOTEBOOK)
-b = best_avg
+claims = nb.claims
 claims.check(
     "batched_equals_single",
     source="pglab.algos.batched",
-    min_scale="smoke",
-    statement=f"the batched engine reproduces the single-run algorithm (episode returns, {CHECK_EPISODES} episodes, seed 0)",
+    statement=f"the batched engine reproduces the single-run algorithm (episode returns, {CHECK_EPISODES} "
+    "episodes, seed 0)",
     expected="0 differing episodes in every variant",
     measured=check,
     holds=all(v == 0 for v in check.values()),
 )
-claims.check(
-    "naive_fails",
-    source="seed 002 Fig. 1",
-    statement="the naive version (no baseline) does not learn effectively: the worst variant, far from 500",
-    expected=f"lowest best {WINDOW}-episode average, < 250",
-    measured=round(float(b["no baseline"]), 1),
-    holds=bool(b["no baseline"] == b.min() and b["no baseline"] < 250),
-)
-claims.check(
-    "standardized_slightly_better",
-    source="seed 002 Fig. 1",
-    statement="standardizing the returns is slightly better than no baseline but does not solve the task",
-    expected="no baseline < standardized < 475 (best average)",
-    measured={
-        "no baseline": round(float(b["no baseline"]), 1),
-        "standardized": round(float(b["standardized"]), 1),
-    },
-    holds=bool(b["no baseline"] < b["standardized"] < 475),
-)
-claims.check(
-    "constant_best",
-    source="seed 002 Fig. 1",
-    statement="a constant baseline gives the best variant",
-    expected="argmax of the best averages is one of B = 20, 50, 80",
-    measured=str(b.idxmax()),
-    holds=bool(b.idxmax().startswith("B=")),
-)
-claims.check(
-    "rises_with_B",
-    source="seed 002 Fig. 1, text",
-    statement="reward rises with the baseline value B",
-    expected="best average B=20 < B=50 < B=80",
-    measured={k: round(float(b[k]), 1) for k in ("B=20", "B=50", "B=80")},
-    holds=bool(b["B=20"] < b["B=50"] < b["B=80"]),
-)
-claims.check(
-    "plateau_near_80",
-    source="seed 002 Fig. 1, text",
-    statement="the improvement saturates, reaching a plateau near B = 80",
-    expected="B=80 ≥ B=50 and the gain 50→80 smaller than the gain 20→50 (best averages)",
-    measured={
-        "gain 20→50": round(float(b["B=50"] - b["B=20"]), 1),
-        "gain 50→80": round(float(b["B=80"] - b["B=50"]), 1),
-    },
-    holds=bool(b["B=80"] >= b["B=50"] and b["B=80"] - b["B=50"] < b["B=50"] - b["B=20"]),
-)
-t = test_by_variant
-claims.check(
-    "test_ordering",
-    source="seed 002 Fig. 2",
-    statement="test returns follow the same ordering: no baseline < standardized < every constant baseline",
-    expected="no baseline < standardized < min(B=20, B=50, B=80) (mean test return)",
-    measured={k: round(float(v), 1) for k, v in t.items()},
-    holds=bool(t["no baseline"] < t["standardized"] < t[["B=20", "B=50", "B=80"]].min()),
-)
-claims.check(
-    "not_solved",
-    source="seed 002 Fig. 2 / Sec. 3",
-    statement="no REINFORCE variant solves the task (mean curve reaches the 500 cap)",
-    expected="every best average < 475",
-    measured=round(float(b.max()), 1),
-    holds=bool(b.max() < 475),
-)
-claims.write(out)
+record(claims, CLAIM_SPECS, {"final return": pd.concat([final, gains]), "test return": test})
+nb.finish()
 claims
 
 # %% [markdown]
 # ## Discussion
-# The claims table gives the measured values at the scale this report was built at (at default scale: 30 runs
-# × 2,000 episodes per variant instead of seed 002's 50,000, window 200 instead of 500); at this budget the
-# runs are still early in training, so the comparison is of learning speed, not of final performance.
-# What reproduces at default scale: the naive version learns least (its average stays near its initial
-# ~45 steps), standardized returns help somewhat without solving the task, and every constant baseline is
-# clearly better than both, in the training curves and in the deterministic test returns.
-# What does not reproduce at default scale: reward does not rise monotonically with B. B = 50 is best and
-# B = 80 falls behind both B = 50 and (by its best average) B = 20, so "a plateau near 80" is not reproduced;
-# the curves of B = 50 and B = 80 are still rising at the last episode (their stars sit at the end), so the
-# ordering at 50,000 episodes is open. A plausible reason is the budget: a baseline above the current episode
-# length makes most returns-to-go negative, so while episodes last 20–60 steps B = 80 mostly pushes the mean
-# action away from what it just did, and only starts to reward good episodes once they are long.
+
+
+# %%
+def said(claim_id: str) -> str:
+    claim = verdict_of(claims, claim_id)
+    return f"**{claim.verdict}** (`{claim_id}`, n = {claim.n} runs per arm)"
+
+
+final_text = ", ".join(f"{v} {fig1_table.loc[v, 'final return (mean over runs)']:.1f}" for v in ORDER)
+test_text = ", ".join(f"{v} {fig1_table.loc[v, 'mean test return']:.1f}" for v in ORDER)
+markdown(
+    f"""At this build's scale ({RUNS} runs × {EPISODES:,} episodes per variant; seed 002: 30 × 50,000) the
+final returns (mean over the last 10% of training) are {final_text}; mean test returns {test_text}.
+
+- The naive version learns least and stays far from solved: {said("naive_fails")}.
+- Standardized returns help a little without solving the task: {said("standardized_slightly_better")}.
+- Every constant baseline beats both non-constant variants: {said("constant_best")}; in the test returns
+  {said("test_ordering")}.
+- Reward rises with B: {said("rises_with_B")}; per-seed final-return gains
+  B=20→50 {gains.xs("gain 20→50").mean():.1f} and B=50→80 {gains.xs("gain 50→80").mean():.1f} on average,
+  so the plateau near 80 (the second gain smaller than the first) is {said("plateau_near_80")}.
+- No variant solves the task: {said("not_solved")}.
+
+The sweep of {len(sweep.runs)} runs took {sweep_wall:.0f} s here ({sweep.trained} trained now, the rest read
+from the store); the projected paper scale is printed above. At budgets far below seed 002's 50,000 episodes
+the comparison is one of learning speed, not of final performance."""
+)
+
+# %% [markdown]
+# Why B = 80 can trail at short budgets: a baseline above the current episode length makes most returns-to-go
+# negative, so while episodes last a few dozen steps B = 80 mostly pushes the mean action away from what it
+# just did, and only starts to reward good episodes once they are long.
 #
 # The ±1 N clip: the policy's std is √5 ≈ 2.24, so even around a mean of 0 about 65% of the sampled actions
 # are clipped by the env, and a mean beyond ±1 is indistinguishable to the env from ±1. The deterministic test
 # policy (the mean) is free of that sampling noise, which is why test returns are far above training
 # returns; and gradients keep pushing the mean of "good" actions beyond ±1 N where they have no effect, which
-# adds variance that no constant baseline removes. This, not the choice of baseline, limits all variants.
+# adds variance that no constant baseline removes.
 #
 # The batched engine trained every run; the check above shows it reproduces the one-run loop episode for
-# episode (the library tests also check parameters to 1e-5). At default scale the sweep of 150 runs took
-# ~2.5 minutes of wall-clock on the loaded 2-core machine (about 1–2 s per run, charged by env steps; runs
-# that learn take longer because their episodes are longer), and the whole notebook ~3 minutes. The paper
-# scale projected above (from the measured cost per env step and each run's last 100 episode lengths) is a
-# lower bound, since runs keep improving and their episodes get longer.
+# episode (the library tests also check parameters to 1e-5). The paper-scale projection above (from the
+# measured cost per env step and each run's last 100 episode lengths) is a lower bound, since runs keep
+# improving and their episodes get longer.
 #
-# Paper scale (150 runs × 50,000 episodes, 1.66 × 10⁹ env steps, `PGLAB_SCALE=paper`) was run twice on this
-# 2-core machine (2026-12-13): on an otherwise idle machine the sweep took **21.9 minutes** of wall-clock (the
-# first attempt took 33.4 minutes while sharing the cores with two stray processes), and the two sweeps gave
-# identical episode returns and test returns in all 150 runs. The lab's starter-style loop (3,830 env steps
-# per second per core, `benchmarks/reinforce_throughput.py`) would need about 60 hours on both cores for the
-# same steps. Its figures, tables and
-# claims are in `figures/paper/robot_learning_002/` and `report/paper/`; the claims table of a paper-scale
-# build gives the measured values at 50,000 episodes with the document's 500-episode window.
+# Build record (2026-12-13, not this build): the paper scale (150 runs × 50,000 episodes, 1.66 × 10⁹ env
+# steps, `PGLAB_SCALE=paper`) was run twice on this 2-core machine; on an otherwise idle machine the sweep
+# took 21.9 minutes of wall-clock (33.4 minutes while sharing the cores with two stray processes), and the two
+# sweeps gave identical episode and test returns in all 150 runs. The lab's starter-style loop (3,830 env
+# steps per second per core, `benchmarks/reinforce_throughput.py`) would need about 60 hours on both cores for
+# the same steps.
