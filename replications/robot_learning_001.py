@@ -25,7 +25,7 @@
 # shows one run per variant; here several seeds are trained so that the comparison has error bars.
 
 # %% tags=["parameters"]
-from pglab.experiment import figure_dir, scaled
+from pglab.experiment import scaled
 
 RUNS = scaled(
     smoke=2, default=10, paper=10
@@ -48,18 +48,26 @@ REF_TEST = scaled(
 # %%
 import time
 from dataclasses import replace
+from functools import partial
 
 import pandas as pd
-import torch
 
 from pglab.algos.reinforce import ReinforceConfig
-from pglab.claims import Claims
+from pglab.analysis.robot_learning_002 import (
+    ClaimSpec,
+    Comparison,
+    claims_table,
+    interval_text,
+    record,
+    verdict_of,
+)
+from pglab.notebook import markdown, start_notebook
 from pglab.plots import bar_chart, learning_curve, line_plot
+from pglab.stats import Equivalence, Ordering
 from pglab.sweep import run_sweep
 
-torch.set_num_threads(1)
-NOTEBOOK = "robot_learning_001"
-out = figure_dir(NOTEBOOK)
+nb = start_notebook("robot_learning_001")
+out = nb.out
 base = ReinforceConfig(episodes=EPISODES, test_episodes=100)
 variants = {
     "no baseline": base,
@@ -67,10 +75,85 @@ variants = {
     "normalized": replace(base, baseline="standardized"),
 }
 ORDER = list(variants)
+SLUG = {label: label.replace(" ", "").replace("=", "") for label in ORDER}
+
+# %% [markdown]
+# ## The claims and their rules, declared before any run
+# Each claim is decided on one number per run (defined below): its reward **noise** (and noise relative to
+# its reward level), its **training mean** (mean reward over all its training episodes: the number seed 001
+# reports) or its **test return** (100 deterministic episodes). The variants run on the same seeds, each seed
+# driving the same initial policy and env stream in every variant, so orderings are **paired by seed**.
+# Seed 001 reports a single run per variant (three for the normalized test) and no ±, so "matches seed 001"
+# is an equivalence with a margin of ±50% of its number, stated as such: a single run's spread is unknown.
+
+# %%
+PAIRED, LOWER = Ordering(paired=True), Ordering(paired=True, higher_is_better=False)
+NEAR_SEED = Equivalence(0.5, "±50% of seed 001's single-run number (it reports no ±)", relative=True)
+spec = partial(ClaimSpec, source="seed 001 Sec. 5 (reference §1.6)")
+ORDER_SPECS = [
+    spec(
+        "baseline_less_noisy",
+        source="seed 001 Fig. 4 vs Fig. 3",
+        quantity="noise",
+        statement="the b = 20 reward curve is less noisy than the no-baseline one",
+        parts=(Comparison(LOWER, "b = 20", "no baseline"),),
+        figure="noise",
+    ),
+    spec(
+        "baseline_less_noisy_relative",
+        source="seed 001 Fig. 4 vs Fig. 3",
+        quantity="relative noise",
+        statement="... also relative to the reward level",
+        parts=(Comparison(LOWER, "b = 20", "no baseline"),),
+    ),
+    spec(
+        "train_ordering",
+        quantity="training mean",
+        statement="mean training reward: b = 20 > normalized > no baseline",
+        parts=(Comparison(PAIRED, "b = 20", "normalized"), Comparison(PAIRED, "normalized", "no baseline")),
+        figure="all_runs_average",
+    ),
+    spec(
+        "test_baselines_beat_none",
+        source="seed 001 Sec. 5",
+        quantity="test return",
+        statement="both baselines test better than no baseline",
+        figure="test_returns",
+        parts=(Comparison(PAIRED, "b = 20", "no baseline"), Comparison(PAIRED, "normalized", "no baseline")),
+    ),
+]
+
+# %%
+CLAIM_SPECS = [
+    *ORDER_SPECS,
+    *(
+        spec(
+            f"train_mean_{SLUG[label]}",
+            quantity="training mean",
+            figure="all_runs_average",
+            statement=f"mean training reward of {label} matches seed 001's run ({ref})",
+            parts=(Comparison(NEAR_SEED, label, target=ref),),
+        )
+        for label, ref in REF_TRAIN.items()
+    ),
+    *(
+        spec(
+            f"test_{SLUG[label]}",
+            source="seed 001 Sec. 5.2–5.3",
+            quantity="test return",
+            figure="test_returns",
+            statement=f"test return of {label} (100 deterministic episodes) matches seed 001's {refs}",
+            parts=(Comparison(NEAR_SEED, label, target=sum(refs) / len(refs)),),
+        )
+        for label, refs in REF_TEST.items()
+    ),
+]
+claims_table(CLAIM_SPECS)
 
 # %%
 t0 = time.perf_counter()
 sweep = run_sweep(variants, range(RUNS), workers=WORKERS, progress=False, desc="REINFORCE 001")
+nb.record_runs("REINFORCE 001", sweep)
 print(f"{len(sweep.runs)} runs, {sweep.trained} trained now, sweep took {time.perf_counter() - t0:.0f} s")
 episodes = sweep.episodes.copy()
 episodes["average"] = episodes.groupby(["variant", "seed"])["return"].transform(
@@ -94,7 +177,7 @@ for number, label in zip((3, 4, 5), ORDER, strict=True):
     )
     line_plot(
         history,
-        out / f"fig{number}_history_{label.replace(' ', '').replace('=', '')}",
+        out / f"fig{number}_history_{SLUG[label]}",
         title=f"seed 001 Fig. {number}: reward history, REINFORCE {label} (seed 0)",
         x="episode",
         y="reward",
@@ -157,96 +240,53 @@ table
 
 # %% [markdown]
 # ## Claims
+# Every statement of seed 001 decided by its rule declared above, on the per-run values of the table.
 
 # %%
-claims = Claims(NOTEBOOK)
-mean = per_run.groupby("variant").mean(numeric_only=True)
-lo, hi = per_run.groupby("variant").min(numeric_only=True), per_run.groupby("variant").max(numeric_only=True)
-claims.check(
-    "baseline_less_noisy",
-    source="seed 001 Fig. 4 vs Fig. 3",
-    statement="the b = 20 reward curve is less noisy than the no-baseline one",
-    expected=f"mean noise (std around the {AVG_WINDOW}-episode average, 2nd half) b = 20 < no baseline",
-    measured={k: round(float(mean.loc[k, "noise"]), 1) for k in ("no baseline", "b = 20")},
-    holds=bool(mean.loc["b = 20", "noise"] < mean.loc["no baseline", "noise"]),
-)
-claims.check(
-    "baseline_less_noisy_relative",
-    source="seed 001 Fig. 4 vs Fig. 3",
-    statement="... also relative to the reward level",
-    expected="mean relative noise (noise / mean reward, 2nd half) b = 20 < no baseline",
-    measured={k: round(float(mean.loc[k, "relative_noise"]), 3) for k in ("no baseline", "b = 20")},
-    holds=bool(mean.loc["b = 20", "relative_noise"] < mean.loc["no baseline", "relative_noise"]),
-)
-claims.check(
-    "train_ordering",
-    source="seed 001 Sec. 5 (reference §1.6)",
-    statement="mean training reward: b = 20 > normalized > no baseline",
-    expected=" > ".join(f"{k} {REF_TRAIN[k]}" for k in ("b = 20", "normalized", "no baseline")),
-    measured={k: round(float(mean.loc[k, "train_mean"]), 1) for k in ORDER},
-    holds=bool(
-        mean.loc["b = 20", "train_mean"]
-        > mean.loc["normalized", "train_mean"]
-        > mean.loc["no baseline", "train_mean"]
-    ),
-)
-for label, ref in REF_TRAIN.items():
-    claims.check(
-        f"train_mean_{label.replace(' ', '').replace('=', '')}",
-        source="seed 001 Sec. 5 (reference §1.6)",
-        statement=f"mean training reward of {label} matches seed 001's run",
-        expected=f"{ref} within the range of our runs",
-        measured=[round(float(lo.loc[label, "train_mean"]), 1), round(float(hi.loc[label, "train_mean"]), 1)],
-        holds=bool(lo.loc[label, "train_mean"] <= ref <= hi.loc[label, "train_mean"]),
-    )
-for label, refs in REF_TEST.items():
-    claims.check(
-        f"test_{label.replace(' ', '').replace('=', '')}",
-        source="seed 001 Sec. 5.2–5.3",
-        statement=f"test return of {label} (100 deterministic episodes) matches seed 001's",
-        expected=f"{refs} within the range of our runs",
-        measured=[
-            round(float(lo.loc[label, "test_mean_return"]), 1),
-            round(float(hi.loc[label, "test_mean_return"]), 1),
-        ],
-        holds=bool(
-            all(lo.loc[label, "test_mean_return"] <= r <= hi.loc[label, "test_mean_return"] for r in refs)
-        ),
-    )
-claims.check(
-    "test_baselines_beat_none",
-    source="seed 001 Sec. 5",
-    statement="both baselines test better than no baseline",
-    expected="mean test return no baseline < b = 20 and < normalized",
-    measured={k: round(float(mean.loc[k, "test_mean_return"]), 1) for k in ORDER},
-    holds=bool(
-        mean.loc["no baseline", "test_mean_return"]
-        < min(mean.loc["b = 20", "test_mean_return"], mean.loc["normalized", "test_mean_return"])
-    ),
-)
-claims.write(out)
+per_run_values = per_run.set_index(["variant", "seed"])
+quantities = {
+    "noise": "noise",
+    "relative noise": "relative_noise",
+    "training mean": "train_mean",
+    "test return": "test_mean_return",
+}
+claims = nb.claims
+record(claims, CLAIM_SPECS, {q: per_run_values[column] for q, column in quantities.items()})
+nb.finish()
 claims
 
 # %% [markdown]
 # ## Discussion
-# The claims table gives what was measured at this report's scale (default: 10 runs × 1,000 episodes per
-# variant, seed 001's shorter protocol; paper: 10 runs × 10,000 episodes). Seed 001 shows a single run per
-# variant, so its numbers are one sample each; "matches" is checked as "seed 001's value lies within the range
-# of our runs", a weak test given the wide run-to-run spread (at default scale the b = 20 test returns range
-# from ~130 to ~490). The reference (§1.6) quotes a second set of test returns for the same 1,000-episode runs
-# (27 / 132.9 / 68 for no baseline / b = 20 / normalized) that differs from the ones in seed 001's text
-# (158.4 for b = 20; 193.6, 134.6, 186.0 normalized); the seed's text is used here.
+
+
+# %%
+def said(claim_id: str) -> str:
+    claim = verdict_of(claims, claim_id)
+    return f"**{claim.verdict}** (`{claim_id}`: {claim.measured}, 95% CI {interval_text(claim)})"
+
+
+markdown(
+    f"""Measured at this build's scale: {RUNS} runs × {EPISODES:,} episodes per variant (seed 001: one run
+each). Seed 001's numbers are single runs, so "matches" is an equivalence within ±50% of its number.
+
+- Ordering of the mean training reward (b = 20 > normalized > no baseline): {said("train_ordering")}.
+- Training means against seed 001's: {", ".join(f"{label} {said('train_mean_' + SLUG[label])}" for label in ORDER)}.
+- Test returns against seed 001's: {", ".join(f"{label} {said('test_' + SLUG[label])}" for label in REF_TEST)}.
+- Both baselines test better than none: {said("test_baselines_beat_none")}.
+- "The baseline curve is less noisy": {said("baseline_less_noisy")}; relative to the reward level:
+  {said("baseline_less_noisy_relative")}."""
+)
+
+# %% [markdown]
+# On noise: the spread of episode returns grows with the reward level. A policy that sometimes balances for
+# 200 steps and sometimes falls after 40 has a noisier history than one that always falls after 30–60. What a
+# baseline reduces is the variance of the gradient estimate, not the spread of episode returns, so a calmer
+# curve is not what the theory predicts; the verdicts above say what these runs show.
 #
-# What reproduces at default scale: the ordering of the variants (b = 20 > normalized > no baseline in mean
-# training reward and in test return), seed 001's training means and test returns lie within our runs' range,
-# and both baselines test far better than no baseline.
-#
-# What does not: "the baseline curve is less noisy". Measured as the spread of episode rewards around their
-# 100-episode average in the second half of training, b = 20 is about three times *noisier* than no baseline,
-# and still noisier relative to its reward level. The spread of returns grows with the reward level: a policy
-# that sometimes balances for 200 steps and sometimes falls after 40 has a noisier history than one that
-# always falls after 30–60. What a baseline reduces is the variance of the gradient estimate, not the spread
-# of episode returns; seed 001's impression of a calmer curve is not borne out by this measure.
+# The reference (§1.6) quotes a second set of test returns for the same 1,000-episode runs (27 / 132.9 / 68
+# for no baseline / b = 20 / normalized) that differs from the ones in seed 001's text (158.4 for b = 20;
+# 193.6, 134.6, 186.0 normalized); the seed's text is used here (the normalized target is the mean of its
+# three runs).
 #
 # Test returns are higher than training returns for the variants that learn: the deterministic test policy
 # applies the mean action, while in training the policy's std √5 ≈ 2.24 makes about 65% of actions hit the
