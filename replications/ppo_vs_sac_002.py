@@ -32,13 +32,13 @@
 # step (summed batch time over summed env steps) times its own env steps (`pglab.analysis.ppo_vs_sac_002`).
 
 # %% tags=["parameters"]
-from pglab.experiment import figure_dir, scaled
+from pglab.experiment import scaled
 
 RF_RUNS = scaled(smoke=2, default=30, paper=30)  # REINFORCE runs per variant, as robot_learning_002 (002: 30)
 RF_EPISODES = scaled(smoke=30, default=2_000, paper=50_000)  # episodes per run, as robot_learning_002
-PPO_RUNS = scaled(smoke=1, default=3, paper=30)  # runs of SB3 PPO and of pglab's PPO (seed 002: 30)
+PPO_RUNS = scaled(smoke=1, default=10, paper=30)  # runs of SB3 PPO and of pglab's PPO (seed 002: 30)
 PPO_STEPS = scaled(smoke=2_048, default=50_000, paper=50_000)  # env steps per PPO run (seed 001: 50,000)
-SAC_RUNS = scaled(smoke=1, default=2, paper=30)  # SB3 SAC runs (seed 002: 30)
+SAC_RUNS = scaled(smoke=1, default=3, paper=30)  # SB3 SAC runs (seed 002: 30; ~200 s each here)
 SAC_STEPS = scaled(smoke=300, default=10_000, paper=50_000)  # env steps per SAC run (reduced at default)
 TEST_EPISODES = scaled(smoke=5, default=100, paper=100)  # deterministic test episodes per PPO/SAC run
 WINDOW = scaled(smoke=5, default=20, paper=50)  # sliding window of the best average reward (Fig. 3)
@@ -47,42 +47,100 @@ WORKERS = scaled(smoke=1, default=None, paper=None)  # training processes (None:
 PROTOCOL_EPISODES = 50_000  # seed 002's REINFORCE budget, for the projected times
 PROTOCOL_STEPS = 50_000  # seed 001's PPO/SAC budget, for the projected times
 PAPER_RUNS = 30  # seed 002's runs per algorithm, for the paper-scale time estimate
+SAC_PPO_RATIO = 299.40 / 14.89  # lab's published runs (reference lab_setups.md §1.6): SAC / PPO s per run
 CORES = 2  # this machine's cores, for the same estimate
 
 # %%
 import time
+from functools import partial
 
 import matplotlib.pyplot as plt
+import numpy as np
 import pandas as pd
-import torch
 
 from pglab.algos.ppo import PPOConfig
 from pglab.algos.reinforce import seed_002_variants
 from pglab.algos.sb3 import SB3PPOConfig, SB3SACConfig
-from pglab.claims import Claims
-from pglab.plots import bar_chart, learning_curve, scatter_ellipses
 from pglab.analysis.ppo_vs_sac_002 import (
     ACTOR_CRITIC_FAMILY,
     REINFORCE_FAMILY,
     best_average,
     first_episodes,
+    mean_return_within_steps,
     projected_env_steps,
     run_summary,
 )
+from pglab.analysis.robot_learning_002 import ClaimSpec, Comparison, claims_table, record, verdict_of
+from pglab.notebook import markdown, start_notebook
+from pglab.plots import bar_chart, learning_curve, scatter_ellipses
+from pglab.stats import Equivalence, Ordering, Threshold, final_performance
 from pglab.sweep import run_sweep
 
-torch.set_num_threads(1)
-NOTEBOOK = "ppo_vs_sac_002"
-out = figure_dir(NOTEBOOK)
+nb = start_notebook("ppo_vs_sac_002")
+out = nb.out
 notebook_start = time.perf_counter()
 SB3_PPO, PGLAB_PPO, SAC = "PPO (SB3)", "PPO (pglab)", "SAC (SB3)"
+RF_NAMES = [f"REINFORCE {label}" for label in seed_002_variants(RF_EPISODES)]
+SAC_SCALED = f"SAC (SB3) ÷ {SAC_PPO_RATIO:.1f}"
+
+# %% [markdown]
+# ## The claims and their rules, declared before any run
+# One number per run decides each claim: its **test return** (100 deterministic episodes), its **protocol
+# time** (training time per run at the seeds' protocols, projected from its measured cost per env step), its
+# mean training return over the **first k episodes** or the first `SAC_STEPS` **env steps** (equal samples),
+# its wall-clock for the first k episodes, or its log10 cost per env step. Different algorithms run in
+# different processes with different random streams, so every comparison is unpaired (bootstrap over runs).
+# `ppo_best_compromise` (issue #11: its time criterion was never exercised) is now two orderings that both
+# bite: PPO's reward above every REINFORCE variant's (the cheaper family) and its time below SAC's (the
+# other high-reward algorithm).
+
+# %%
+UNPAIRED, FASTER = Ordering(), Ordering(higher_is_better=False)
+LAB_RUNS = "reference lab_setups.md §1.6 (the lab's published runs, seed 001's repo paper/example.tex)"
+rf_spec = partial(ClaimSpec, source="seed 002 Fig. 2", quantity="test return", figure="fig2_test_return")
+SEED_002_CLAIMS = [
+    rf_spec("ppo_beats_reinforce", statement=f"{SB3_PPO} reaches a higher test return than every REINFORCE variant",
+            parts=tuple(Comparison(UNPAIRED, SB3_PPO, rf) for rf in RF_NAMES)),
+    rf_spec("sac_beats_reinforce", statement=f"{SAC} reaches a higher test return than every REINFORCE variant",
+            parts=tuple(Comparison(UNPAIRED, SAC, rf) for rf in RF_NAMES)),
+    ClaimSpec("ac_fraction_of_time", "seed 002 Fig. 2, §3", "per run, PPO and SAC take a fraction of "
+              "REINFORCE's wall-clock (at the seeds' protocols)", "protocol time",
+              tuple(Comparison(FASTER, ac, rf) for ac in (SB3_PPO, SAC) for rf in RF_NAMES),
+              figure="fig2_wall_clock_protocol"),
+    ClaimSpec("ppo_best_compromise", "seed 002 Fig. 2", "PPO is the best compromise between reward and time: "
+              "it tests above every REINFORCE variant and trains faster than SAC", "test return | time",
+              (*(Comparison(UNPAIRED, SB3_PPO, rf) for rf in RF_NAMES),
+               Comparison(FASTER, f"{SB3_PPO} time", f"{SAC} time"))),
+    ClaimSpec("sac_fewer_episodes", "seed 002 §3", "SAC is more sample-efficient than PPO: higher mean "
+              "training return over the first k episodes", "first k episodes", (Comparison(UNPAIRED, SAC, SB3_PPO),)),
+    ClaimSpec("sac_more_time", "seed 002 §3", "... but slower: more wall-clock for those k episodes",
+              "wall-clock of first k episodes", (Comparison(UNPAIRED, SAC, SB3_PPO),)),
+]  # fmt: skip
+
+# %%
+SEED_001_CLAIMS = [
+    ClaimSpec("sac_obviously_better", "seed 001 §5.4 (text)", "SAC is obviously much better than PPO (compared "
+              f"here at equal samples: mean training return over the first {SAC_STEPS:,} env steps)",
+              "first env steps", (Comparison(UNPAIRED, SAC, SB3_PPO),), figure="ppo_sac_reward_vs_episode"),
+    ClaimSpec("sac_ppo_time_ratio", LAB_RUNS, f"SAC is about {SAC_PPO_RATIO:.0f}× slower than PPO per env step "
+              "(PPO 14.89 s, SAC 299.40 s per 50k-step run)", "log10 s per env step",
+              (Comparison(Equivalence(np.log10(2), "within a factor 2 of the lab's ratio (machine-dependent)"),
+                          SAC_SCALED, SB3_PPO),)),
+    ClaimSpec("ppo_test_001", LAB_RUNS, f"after {PROTOCOL_STEPS:,} steps SB3 PPO (defaults) tests at 500 ± 0",
+              "test return", (Comparison(Threshold(475.0, "the env's reward_threshold 475"), SB3_PPO),),
+              figure="fig2_test_return"),
+    ClaimSpec("sac_test_001", LAB_RUNS, f"after {PROTOCOL_STEPS:,} steps SB3 SAC tests at 495 ± 27",
+              "test return at 50k SAC steps", (Comparison(Equivalence(27.0, "the lab's ± 27"), SAC, target=495.0),)),
+]  # fmt: skip
+PGLAB_MARGIN = Equivalence(50.0, "±10% of the 500-step maximum (this project's tolerance; SB3 gives no ±)")
+claims_table(SEED_002_CLAIMS + SEED_001_CLAIMS)
 
 # %% [markdown]
 # ## Runs
 # SAC is by far the most expensive: one gradient step on a 512-sample minibatch of two 256-256 critics and an
-# actor after every env step. Here that costs tens of milliseconds per step on the shared 2-core machine
-# (about 15 ms when it is quiet), so 50,000 steps take 15–40 minutes per run; the default scale therefore
-# trains SAC for `SAC_STEPS` steps only, and its 50,000-step test return is checked at paper scale.
+# actor after every env step (its measured cost per step is in the summary below), so the default scale
+# trains `SAC_RUNS` SAC runs of `SAC_STEPS` steps only: its claims state that n, and the interval decides
+# (with 3 runs most SAC orderings will be inconclusive). Its 50,000-step test return is checked at paper scale.
 
 # %%
 t0 = time.perf_counter()
@@ -101,6 +159,7 @@ sac = run_sweep(
     progress=False,
     desc="SAC",
 )
+nb.record_runs("SAC", sac)
 print(f"SAC: {sac.trained} of {len(sac.runs)} runs trained now")
 
 # %%
@@ -114,6 +173,7 @@ ppo = run_sweep(
     progress=False,
     desc="PPO",
 )
+nb.record_runs("PPO", ppo)
 print(
     f"PPO: {ppo.trained} of {len(ppo.runs)} runs trained now; the three sweeps took {time.perf_counter() - t0:.0f} s"
 )
@@ -204,8 +264,9 @@ bar_chart(
 # %% [markdown]
 # ## Seed 002 Fig. 3: best average reward against the episodes needed
 # One point per run: the best sliding-window mean of its training return and the episode at which that window
-# ends; one 95% covariance ellipse per family (a bivariate normal fitted to log10 episodes and return, so it
-# can reach past the 500-step cap).
+# ends; a 95% covariance ellipse per family of at least 10 runs (a bivariate normal fitted to log10 episodes
+# and return, clipped to the feasible returns [0, 500]; issue #11: an ellipse over 5 points reached 700 and −80).
+# This figure is seed 002's; the claims use per-run final or test returns, not these maxima.
 
 # %%
 best = best_average(episodes, WINDOW).merge(
@@ -224,6 +285,7 @@ with plt.rc_context({"legend.loc": (1.02, 0.0)}):  # legend beside the axes: ins
         xlabel="training episodes needed to reach it (log scale)",
         ylabel=f"best {WINDOW}-episode average return",
         logx=True,
+        y_range=(0, 500),
     )
 fig3.groupby("algorithm")[["best_average_return", "episodes_to_best"]].mean().reindex(ORDER[:-1]).round(1)
 
@@ -294,116 +356,63 @@ summary.loc[[SB3_PPO, PGLAB_PPO], ["test_return", "test_std", "train_s", "ms_per
 
 # %% [markdown]
 # ## Claims
+# The per-run values each claim is decided on (see the declarations above); k is the fewest training episodes
+# of any SAC or PPO run, so that every run contributes the same episodes.
 
 # %%
-claims = Claims(NOTEBOOK)
-mean = summary["test_return"]
-protocol = summary["protocol_s"]
-rf_names = list(rf_label.values())
-rf_mean = mean[rf_names]
-
-for label, budget in ((SB3_PPO, f"{PPO_STEPS:,} steps"), (SAC, f"{SAC_STEPS:,} steps")):
-    claims.check(
-        f"{label.split()[0].lower()}_beats_reinforce",
-        source="seed 002 Fig. 2",
-        statement=f"{label} ({budget}) reaches a higher test return than every REINFORCE variant "
-        f"({RF_EPISODES:,} episodes)",
-        expected=f"mean test return of {label} > that of every REINFORCE variant",
-        measured={label: mean[label], **rf_mean.to_dict()},
-        holds=bool(mean[label] > rf_mean.max()),
-    )
-
-claims.check(
-    "ac_fraction_of_time",
-    source="seed 002 Fig. 2, §3",
-    statement="per run, PPO and SAC take a fraction of REINFORCE's wall-clock time (at the seeds' protocols: "
-    f"{PROTOCOL_STEPS:,} steps against {PROTOCOL_EPISODES:,} episodes; projected from measured s per step)",
-    expected="projected time per run of PPO and of SAC < that of every REINFORCE variant",
-    measured=protocol[[SB3_PPO, SAC, *rf_names]].round(1).to_dict(),
-    holds=bool(protocol[[SB3_PPO, SAC]].max() < protocol[rf_names].min()),
-)
-
-near_best = mean[mean >= 0.95 * mean[ORDER[:-1]].max()].index.intersection(ORDER[:-1])
-claims.check(
-    "ppo_best_compromise",
-    source="seed 002 Fig. 2",
-    statement="PPO is the best compromise between reward and time: of the algorithms within 5% of the best "
-    "mean test return, it takes the least time per run (at the seeds' protocols, projected)",
-    expected="PPO (SB3) = argmin projected time among algorithms with test return ≥ 95% of the best "
-    "(measured: [test return, projected s per run])",
-    measured={name: [round(mean[name], 1), round(protocol[name], 1)] for name in ORDER[:-1]},
-    holds=bool(protocol[near_best].idxmin() == SB3_PPO),
-)
-
+by_run = runs.set_index(["algorithm", "seed"])
+test, protocol_time = by_run["test_mean_return"], by_run["protocol_s"]
 sb3_runs = episodes[episodes["algorithm"].isin([SB3_PPO, SAC])]
-k = int(sb3_runs.groupby(["variant", "seed"]).size().min())  # the fewest episodes of any SAC or PPO run
-head = sb3_runs[sb3_runs["episode"] < k]
-head_best = best_average(head, WINDOW).merge(first_episodes(head, k), on=["variant", "seed"])
-at_k = head_best.groupby("variant")[["best_average_return", "wall_s", "env_steps"]].mean()
-claims.check(
-    "sac_fewer_episodes_more_time",
-    source="seed 002 §3",
-    statement=f"SAC is more sample-efficient but slower: within the first {k} training episodes it reaches a "
-    f"higher {WINDOW}-episode average return than PPO, yet spends more wall-clock on them",
-    expected="SAC > PPO in best average return within k episodes, and SAC > PPO in wall-clock for them",
-    measured={name: row.round(1).to_dict() for name, row in at_k.iterrows()},
-    holds=bool(
-        at_k.loc[SAC, "best_average_return"] > at_k.loc[SB3_PPO, "best_average_return"]
-        and at_k.loc[SAC, "wall_s"] > at_k.loc[SB3_PPO, "wall_s"]
-    ),
+k = int(sb3_runs.groupby(["variant", "seed"]).size().min())
+head = first_episodes(sb3_runs, k).set_index(["variant", "seed"])
+log_cost = pd.concat(  # log10 s per env step; the SAC arm divided by the lab's ratio
+    {
+        SB3_PPO: np.log10(by_run.loc[SB3_PPO, "s_per_env_step"]),
+        SAC_SCALED: np.log10(by_run.loc[SAC, "s_per_env_step"] / SAC_PPO_RATIO),
+    }
 )
+per_run = {
+    "test return": test,
+    "protocol time": protocol_time,
+    "test return | time": pd.concat([test, protocol_time.rename(lambda a: f"{a} time", level=0)]),
+    "first k episodes": head["mean_return"],
+    "wall-clock of first k episodes": head["wall_s"],
+    "first env steps": mean_return_within_steps(sb3_runs, SAC_STEPS),
+    "log10 s per env step": log_cost,
+    "test return at 50k SAC steps": test if SAC_STEPS == PROTOCOL_STEPS else None,
+}
 
-ratio = summary.loc[SAC, "ms_per_step"] / summary.loc[SB3_PPO, "ms_per_step"]
-claims.check(
-    "sac_ppo_time_ratio",
-    source="seed 001 §5.4 (PPO 14.89 s, SAC 299.40 s per 50k-step run)",
-    statement="SAC is about 20× slower than PPO per env step (Stable-Baselines3, same env)",
-    expected="ratio of training s per env step in [10, 40] (about 20×, within a factor 2)",
-    measured=round(ratio, 1),
-    holds=bool(10 <= ratio <= 40),
+# %%
+claims = nb.claims
+record(claims, SEED_002_CLAIMS + SEED_001_CLAIMS, per_run)
+ppo_final = final_performance(
+    episodes[episodes["algorithm"].isin([SB3_PPO, PGLAB_PPO])], by=("algorithm", "seed")
 )
-
-ppo_tests = runs.loc[runs["algorithm"] == SB3_PPO, ["test_mean_return", "test_std_return"]]
-claims.check(
-    "ppo_test_001",
-    source="seed 001 §5.4",
-    statement=f"after {PROTOCOL_STEPS:,} steps, SB3 PPO (defaults) tests at 500 ± 0",
-    expected="500 ± 0 (one run); reproduced if the mean over runs ≥ 475 (the env's solved threshold)",
-    measured=[f"{m:.1f} ± {s:.1f}" for m, s in ppo_tests.to_numpy()],
-    holds=bool(ppo_tests["test_mean_return"].mean() >= 475) if PPO_STEPS == PROTOCOL_STEPS else None,
-)
-sac_tests = runs.loc[runs["algorithm"] == SAC, ["test_mean_return", "test_std_return"]]
-claims.check(
-    "sac_test_001",
-    source="seed 001 §5.4",
-    statement=f"after {PROTOCOL_STEPS:,} steps, SB3 SAC (defaults) tests at 495 ± 27 "
-    f"(here: {SAC_STEPS:,} steps)",
-    expected="mean over runs within 495 ± 27; checked only with the full 50,000 steps",
-    measured=[f"{m:.1f} ± {s:.1f}" for m, s in sac_tests.to_numpy()],
-    holds=bool(abs(sac_tests["test_mean_return"].mean() - 495) <= 27)
-    if SAC_STEPS == PROTOCOL_STEPS
-    else None,
-)
-
-gap = mean[PGLAB_PPO] - mean[SB3_PPO]
+matches = Comparison(PGLAB_MARGIN, PGLAB_PPO, SB3_PPO).decide(ppo_final)
 claims.check(
     "pglab_ppo_matches_sb3",
-    source="this issue (pglab.algos.ppo against SB3, seed 002 Table 1)",
-    statement="pglab's PPO reaches the same test return as SB3's PPO at identical hyperparameters",
-    expected="|mean test return difference| ≤ 50 (10% of the maximum 500)",
-    measured={PGLAB_PPO: mean[PGLAB_PPO], SB3_PPO: mean[SB3_PPO]},
-    holds=bool(abs(gap) <= 50),
+    source="pglab.algos.ppo against Stable-Baselines3 (seed 002 Table 1 hyperparameters)",
+    statement="pglab's PPO learns like SB3's: final training return (mean of the last 10% of episodes; not at "
+    "the 500 cap, unlike the test returns) equivalent within the margin",
+    expected="holds if the 95% CI of the difference lies inside the margin (inconclusive counts as fails)",
+    rule=matches.rule,
+    measured={"difference": matches.estimate, "interval": list(matches.interval or [])},
+    n=matches.n,
+    holds=matches.verdict == "reproduced",
+    min_scale="default",
+    figure="pglab_vs_sb3_ppo",
 )
 speedup = summary.loc[SB3_PPO, "train_s"] / summary.loc[PGLAB_PPO, "train_s"]
 claims.check(
     "pglab_ppo_faster",
-    source="this issue (benchmarks/ppo_speed.py)",
+    source="benchmarks/ppo_speed.py (measured there; here as a sanity check)",
     statement="pglab's numpy PPO trains faster than SB3's PPO at identical hyperparameters",
-    expected="SB3 / pglab training time per run > 2",
+    expected="SB3 / pglab mean training time per run > 2",
     measured=round(speedup, 1),
+    n=PPO_RUNS,
     holds=bool(speedup > 2),
 )
-claims.write(out)
+nb.finish()
 claims  # noqa: B018
 
 # %% [markdown]
@@ -418,38 +427,45 @@ print(f"total: {paper.sum():.1f} h; this notebook took {time.perf_counter() - no
 
 # %% [markdown]
 # ## Discussion
-# **Reward: reproduced.** PPO (SB3, Table 1 = SB3 defaults, 50,000 steps) tests at or near the 500-step cap,
-# as seed 001's 500 ± 0, and above every REINFORCE variant (`ppo_beats_reinforce`, `ppo_test_001`); SAC beats
-# them too although it trained for only a fifth of seed 001's budget (`sac_beats_reinforce`). In Fig. 3 the
-# actor-critic runs sit at higher best averages after far fewer episodes than the REINFORCE runs, whose best
-# windows mostly come at the end of their 2,000 episodes (they are still improving when the budget ends; at
-# seed 002's 50,000 episodes they would move right). The training curves of PPO (Fig. 6) stay below its test
-# returns because they are episodes of the stochastic policy, the test uses its mean action.
-#
-# **Wall-clock: the ordering of seed 002 holds for SAC against PPO, not for REINFORCE.** SAC is the more
-# sample-efficient and the slower of the two (`sac_fewer_episodes_more_time`): within the same first episodes
-# it climbs well above PPO, yet spends tens of times longer on them, since it takes one gradient step of two
-# 256-256 critics and an actor on 512 samples after every env step; PPO is the best reward/time compromise
-# (`ppo_best_compromise`). At default scale we measured SAC ≈ 36× slower than SB3 PPO per env step
-# (`sac_ppo_time_ratio`; seed 001: 20× on its laptop). The ratio depends on the machine and its load: on this
-# shared 2-core box SAC's per-step cost ranged from about 15 ms (quiet) to 130 ms (four notebooks at once),
-# PPO's from 1.5 to 3.3 ms. "Actor-critic methods take a fraction of REINFORCE's time" is **not reproduced**
-# (`ac_fraction_of_time`): pglab trains REINFORCE in a batched engine that steps all runs in lockstep, at
-# 0.01–0.03 ms per env step and run, so at default scale we measured that even seed 002's 50,000 episodes
-# project to about 0.5–1.5 minutes per run, about as long as PPO's 50,000 steps and 36–140× less than SAC's.
-# Seed 002's ordering reflects REINFORCE trained one run at a time through torch autograd for 50,000
-# episodes; what survives is that REINFORCE does not reach PPO's reward within its budget.
-#
-# **pglab's PPO** reaches the same test return as SB3's at identical hyperparameters, and its learning curve
-# lies inside SB3's band (`pglab_ppo_matches_sb3`), about 6× faster per run (`pglab_ppo_faster`).
-#
-# **Budgets and what was not checked.** At default scale SAC trains 10,000 steps instead of 50,000 (two runs):
-# at the measured 70–130 ms per step here, one 50,000-step run takes one to two hours, so its 50,000-step test
-# return (seed 001: 495 ± 27) is left to paper scale (`sac_test_001`: not checked; after 10,000 steps we measured
-# about 375). PPO runs 3 seeds instead of 30. At default scale the whole notebook took about 20 minutes on the
-# shared machine under a load average of 6–8, SAC alone about 12 of them; seed 002's protocol (30 runs per
-# algorithm, REINFORCE 50,000 episodes, PPO and SAC 50,000 steps) would take about 17 hours on its 2 cores,
-# 15 of them SAC (table above). Seed 001 tests over 300 episodes with SB3 1.6.2, where the 500-step cap was
-# a true terminal without bootstrap (reference §1.2); here SB3 2.9 sees it as a time limit and bootstraps, and
+
+
+# %%
+def said(claim_id: str) -> str:
+    claim = verdict_of(claims, claim_id)
+    return f"**{claim.verdict}** (`{claim_id}`, n = {claim.n})"
+
+
+ms = summary["ms_per_step"]
+rf_protocol = summary.loc[RF_NAMES, "protocol_s"]
+markdown(
+    f"""Budgets of this build: REINFORCE {RF_RUNS} runs × {RF_EPISODES:,} episodes per variant, PPO
+{PPO_RUNS} runs × {PPO_STEPS:,} steps (SB3 and pglab each), SAC {SAC_RUNS} runs × {SAC_STEPS:,} steps.
+
+**Reward.** PPO tests above every REINFORCE variant: {said("ppo_beats_reinforce")}; SAC, at its shorter
+budget: {said("sac_beats_reinforce")}. PPO at 500 ± 0 after {PROTOCOL_STEPS:,} steps (the lab's runs):
+{said("ppo_test_001")} (mean test return {summary.loc[SB3_PPO, "test_return"]:.1f}). SAC at 495 ± 27:
+{said("sac_test_001")} (after {SAC_STEPS:,} steps its mean test return is {summary.loc[SAC, "test_return"]:.1f}).
+Seed 001's "SAC is obviously much better than PPO", at equal samples: {said("sac_obviously_better")}.
+
+**Wall-clock.** Measured cost per env step: SB3 PPO {ms[SB3_PPO]:.2f} ms, SAC {ms[SAC]:.1f} ms, pglab PPO
+{ms[PGLAB_PPO]:.2f} ms; SAC / PPO = {ms[SAC] / ms[SB3_PPO]:.1f}× (the lab's runs: {SAC_PPO_RATIO:.1f}×):
+{said("sac_ppo_time_ratio")}. SAC is more sample-efficient ({said("sac_fewer_episodes")}) and slower
+({said("sac_more_time")}) over the first {k} episodes. Projected to the seeds' protocols, a REINFORCE run takes
+{rf_protocol.min():.1f}–{rf_protocol.max():.1f} s here (pglab's batched engine steps all runs in lockstep),
+PPO {summary.loc[SB3_PPO, "protocol_s"]:.1f} s and SAC {summary.loc[SAC, "protocol_s"]:.0f} s, so "actor-critic
+methods take a fraction of REINFORCE's time" is {said("ac_fraction_of_time")}; seed 002's ordering reflects
+REINFORCE trained one run at a time through torch autograd. PPO as the best compromise (reward above
+REINFORCE, time below SAC): {said("ppo_best_compromise")}.
+
+**pglab's PPO** against SB3's at identical hyperparameters: {said("pglab_ppo_matches_sb3")}, and
+{summary.loc[SB3_PPO, "train_s"] / summary.loc[PGLAB_PPO, "train_s"]:.1f}× faster per run
+({said("pglab_ppo_faster")}). This notebook took {time.perf_counter() - notebook_start:.0f} s."""
+)
+
+# %% [markdown]
+# **Protocol differences.** Seed 001 tests over 300 episodes with SB3 1.6.2, where the 500-step cap was a
+# true terminal without bootstrap (reference §1.2); here SB3 2.9 sees it as a time limit and bootstraps, and
 # the test uses 100 episodes, as seed 002. SAC's hyperparameters are seed 002's Table 1 (batch 512,
-# γ = 0.995) for both seeds' claims; seed 001 says it used SB3's defaults (batch 256, γ = 0.99).
+# γ = 0.995) for both seeds' claims; seed 001 says it used SB3's defaults (batch 256, γ = 0.99). The numbers
+# 500 ± 0, 495 ± 27 and the run times 14.89 s / 299.40 s come from the lab's published runs (reference §1.6),
+# not from seed 001's §5.4. The SAC / PPO time ratio depends on the machine and its load.

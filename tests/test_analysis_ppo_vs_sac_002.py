@@ -88,3 +88,15 @@ def test_run_summary_charges_batched_runs_by_env_steps():
     assert (out["episodes"] == 2).all() and (out["family"] == "mixed").all()
     with pytest.raises(ValueError, match="no runs"):
         run_summary(SweepResult(), "x")
+
+
+def test_mean_return_within_steps_keeps_the_episodes_that_end_in_the_budget():
+    from pglab.analysis.ppo_vs_sac_002 import mean_return_within_steps
+
+    episodes = tidy({("a", 0): [100, 5, 30, 90], ("b", 1): [40, 70]})
+    out = mean_return_within_steps(episodes, 135)
+    # run a: episodes end at 100, 105, 135, 225 steps -> first three, mean (100 + 5 + 30) / 3 = 45
+    # run b: episodes end at 40, 110 -> both, mean 55
+    assert out.loc[("a", 0)] == 45.0 and out.loc[("b", 1)] == 55.0
+    with pytest.raises(ValueError, match=r"run \('a', seed 0\) ends no episode within 50 steps"):
+        mean_return_within_steps(episodes, 50)

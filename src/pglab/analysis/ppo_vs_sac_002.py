@@ -140,3 +140,20 @@ def projected_env_steps(episodes: pd.DataFrame, target_episodes: int, tail: int 
             }
         )
     return pd.DataFrame(rows)
+
+
+def mean_return_within_steps(episodes: pd.DataFrame, steps: int) -> pd.Series:
+    """Per run (variant, seed): the mean training return of the episodes that end within the first ``steps``
+    env steps (to compare algorithms trained for different budgets at equal samples). Raises ValueError if a
+    run has no episode that ends within ``steps``."""
+    if isinstance(steps, bool) or not isinstance(steps, int) or steps < 1:
+        raise ValueError(f"mean_return_within_steps: steps must be an int >= 1, got {steps!r}")
+    values = {}
+    for variant, seed, run in _runs(episodes):
+        inside = run[run["env_steps"] <= steps]
+        if inside.empty:
+            raise ValueError(
+                f"mean_return_within_steps: run ({variant!r}, seed {seed}) ends no episode within {steps} steps"
+            )
+        values[(variant, seed)] = float(inside["return"].mean())
+    return pd.Series(values).rename_axis(RUN_KEYS)
