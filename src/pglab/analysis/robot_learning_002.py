@@ -85,9 +85,9 @@ class ClaimSpec:
         return all_of(decisions, rule=f"{self.quantity}: " + " AND ".join(d.rule for d in decisions))
 
 
-def arm_means(per_run: pd.Series, arms: Sequence[str], digits: int = 1) -> dict[str, float]:
-    """Mean over runs of each arm (the measured values shown beside a verdict)."""
-    return {arm: round(float(np.mean(runs_of(per_run, arm))), digits) for arm in arms}
+def arm_means(per_run: pd.Series, arms: Sequence[str]) -> dict[str, float]:
+    """Mean over runs of each arm to 4 significant digits (the measured values shown beside a verdict)."""
+    return {arm: float(f"{np.mean(runs_of(per_run, arm)):.4g}") for arm in arms}
 
 
 def record(
