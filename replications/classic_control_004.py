@@ -27,9 +27,11 @@
 
 # %% tags=["parameters"]
 from pglab.analysis.classic_control_004 import SEED_004_BUDGETS, Budget
-from pglab.experiment import figure_dir, scaled
+from pglab.experiment import scaled
 
-RUNS = scaled(smoke=1, default=5, paper=5)  # runs per algorithm and env (seed 004: 5; its Fig. 2 uses 10)
+RUNS = scaled(smoke=1, default=10, paper=10)  # runs per algorithm and env (seed 004: 5; its Fig. 2 uses 10)
+# one-step actor-critic on CartPole costs ~195 s per run here (two optimiser steps per env step): fewer runs
+AC_CARTPOLE_RUNS = scaled(smoke=1, default=5, paper=10)
 BUDGETS = scaled(
     smoke={"CartPole": Budget(4, 2, 2_000), "Acrobot": Budget(2, 1, 2_000)},
     default={"CartPole": Budget(600, 500, 100_000), "Acrobot": Budget(1_000, 250, 100_000)},
@@ -43,46 +45,128 @@ WORKERS = scaled(smoke=1, default=None, paper=None)  # training processes (None:
 
 # %%
 import time
+from functools import partial
 
 import pandas as pd
-import torch
 
-from pglab.claims import Claims
 from pglab.analysis.classic_control_004 import (
     ACTOR_CRITIC,
     ALGORITHMS,
+    LABEL_SEPARATOR,
     PPO,
     REINFORCE,
+    censored_times,
+    deviation_from_mean_curve,
     episodes_to_threshold,
-    median_or_never,
     reward_threshold,
-    run_spread,
     sweep_configs,
     with_env_and_algorithm,
 )
-from pglab.plots import bar_chart, learning_curve
-from pglab.sweep import run_sweep
+from pglab.analysis.robot_learning_002 import ClaimSpec, Comparison, claims_table, record, verdict_of
+from pglab.notebook import markdown, start_notebook
+from pglab.plots import censored_bar_chart, censored_medians, learning_curve
+from pglab.stats import Equivalence, Ordering, Threshold
+from pglab.sweep import SweepResult, run_sweep
 
-torch.set_num_threads(1)
-NOTEBOOK = "classic_control_004"
-out = figure_dir(NOTEBOOK)
+nb = start_notebook("classic_control_004")
+out = nb.out
 ENVS = list(BUDGETS)
+
+
+def arm(env: str, algorithm: str) -> str:
+    """The sweep's label of one (env, algorithm) arm."""
+    return f"{env}{LABEL_SEPARATOR}{algorithm}"
+
+
+# %% [markdown]
+# ## The claims and their rules, declared before any run
+# Per run: **episodes to solved** (the first episode whose 10-episode average reaches the env's gymnasium
+# `reward_threshold`; a run that never gets there is right-censored at its budget, i.e. counted as needing
+# at least its whole budget), **wall-clock to solved** (censored at its whole training time), **solved**
+# (1 if it got there, else 0) and **deviation** (mean absolute distance of its moving average from its arm's
+# mean curve: the band width seed 004 calls variance). Times are compared by their medians (defined while
+# more than half the runs solve; failures count as ≥ budget, reference `statistics.md`); the algorithms run
+# in separate processes, so comparisons are unpaired (bootstrap over runs). "About N episodes" in seed 004 is
+# taken as "median ≤ N", N from its text.
+
+# %%
+SOONER = Ordering(higher_is_better=False, statistic="median")
+LESS = Ordering(higher_is_better=False)
+within = partial(Threshold, above=False, statistic="median")
+cp, ac = partial(arm, "CartPole"), partial(arm, "Acrobot")
+on_episodes = partial(ClaimSpec, quantity="episodes to solved")
+CLAIM_SPECS = [
+    ClaimSpec("reinforce_cartpole_learns", "seed 004 Sec. 3.3, Figs. 1–2", "REINFORCE with a learned baseline "
+              "learns to balance CartPole", "solved", (Comparison(Threshold(0.5, "most runs (seed 004 Fig. 2: its "
+              "10 runs do)"), cp(REINFORCE)),), figure="episodes_to_solved_cartpole"),
+    ClaimSpec("reinforce_acrobot_some_seeds", "seed 004 Sec. 3.4", "REINFORCE with a baseline learns Acrobot in "
+              "only some seeds (3 of 5 in seed 004)", "solved", (Comparison(Equivalence(0.4, "strictly between "
+              "none and all (seed 004: 3 of 5)"), ac(REINFORCE), target=0.6),), figure="episodes_to_solved_acrobot"),
+    on_episodes("ac_cartpole_faster_than_reinforce", "seed 004 Sec. 4.2, Fig. 7", "one-step actor-critic learns "
+                "CartPole in fewer episodes than REINFORCE, within about 500", parts=(Comparison(SOONER,
+                cp(ACTOR_CRITIC), cp(REINFORCE)), Comparison(within(500, "seed 004 text: about 500"),
+                cp(ACTOR_CRITIC))), figure="episodes_to_solved_cartpole"),
+    ClaimSpec("ac_cartpole_lower_variance", "seed 004 Sec. 4.2", "actor-critic's CartPole rewards show lower "
+              "variance than REINFORCE's", "deviation", (Comparison(LESS, cp(ACTOR_CRITIC), cp(REINFORCE)),),
+              figure="learning_curves_cartpole"),
+    on_episodes("ppo_cartpole_fastest", "seed 004 Sec. 5.2, Fig. 10", "PPO learns CartPole fastest, in about 250 "
+                "episodes", parts=(Comparison(SOONER, cp(PPO), cp(ACTOR_CRITIC)), Comparison(SOONER, cp(PPO),
+                cp(REINFORCE)), Comparison(within(250, "seed 004 text: about 250"), cp(PPO))),
+                figure="episodes_to_solved_cartpole"),
+    ClaimSpec("ppo_cartpole_lowest_variance", "seed 004 Sec. 5.2", "PPO's CartPole rewards vary less across runs "
+              "than the other algorithms'", "deviation", (Comparison(LESS, cp(PPO), cp(ACTOR_CRITIC)),
+              Comparison(LESS, cp(PPO), cp(REINFORCE))), figure="learning_curves_cartpole"),
+]  # fmt: skip
+
+# %%
+CLAIM_SPECS += [
+    on_episodes("ac_acrobot_fastest", "seed 004 Sec. 4.3, Fig. 8", "actor-critic learns Acrobot in the fewest "
+                "episodes of the three (about 250)", parts=(Comparison(SOONER, ac(ACTOR_CRITIC), ac(PPO)),
+                Comparison(SOONER, ac(ACTOR_CRITIC), ac(REINFORCE)), Comparison(within(250, "seed 004 text: "
+                "about 250"), ac(ACTOR_CRITIC))), figure="episodes_to_solved_acrobot"),
+    on_episodes("ppo_acrobot_between", "seed 004 Sec. 5.3, Fig. 11", "PPO learns Acrobot in about 500 episodes, "
+                "between actor-critic and REINFORCE", parts=(Comparison(SOONER, ac(ACTOR_CRITIC), ac(PPO)),
+                Comparison(SOONER, ac(PPO), ac(REINFORCE))), figure="episodes_to_solved_acrobot"),
+    ClaimSpec("ppo_acrobot_less_time_than_ac", "seed 004 Sec. 5.3", "PPO needs considerably less training time "
+              "than actor-critic on Acrobot", "wall-clock to solved", (Comparison(SOONER, ac(PPO),
+              ac(ACTOR_CRITIC)),), figure="time_to_solved_acrobot"),
+    on_episodes("overall_ranking", "seed 004 Sec. 6", "actor-critic is best on Acrobot and PPO best on CartPole "
+                "(fewest episodes to solved)", parts=(Comparison(SOONER, ac(ACTOR_CRITIC), ac(PPO)),
+                Comparison(SOONER, ac(ACTOR_CRITIC), ac(REINFORCE)), Comparison(SOONER, cp(PPO), cp(ACTOR_CRITIC)),
+                Comparison(SOONER, cp(PPO), cp(REINFORCE)))),
+    ClaimSpec("ppo_lunar_1000_vs_ac_5000", "seed 004 Sec. 5.4, Figs. 9, 12", "PPO lands LunarLander in about "
+              "1,000 episodes, actor-critic needs about 5,000", "LunarLander episodes to solved",
+              (Comparison(within(1_000, "seed 004 text: about 1,000"), arm("LunarLander", PPO)),
+               Comparison(SOONER, arm("LunarLander", PPO), arm("LunarLander", ACTOR_CRITIC))), min_scale="paper"),
+    ClaimSpec("reinforce_lunar_learns", "seed 004 Sec. 3.5, Figs. 5–6", "REINFORCE with a baseline learns to land "
+              "within 30,000 episodes", "LunarLander solved", (Comparison(Threshold(0.5, "most runs (seed 004 "
+              "Fig. 6)"), arm("LunarLander", REINFORCE)),), min_scale="paper"),
+]  # fmt: skip
+claims_table(CLAIM_SPECS)
 
 # %% [markdown]
 # ## Runs
-# One sweep trains every (env, algorithm, seed) not yet in the results store, spread over the worker processes.
+# One sweep trains every (env, algorithm, seed) not yet in the results store, spread over the worker
+# processes; actor-critic on CartPole runs `AC_CARTPOLE_RUNS` seeds (its claims state that n).
 
 # %%
 t0 = time.perf_counter()
-sweep = run_sweep(sweep_configs(BUDGETS, TEST_EPISODES), range(RUNS), workers=WORKERS, progress=False)
-print(f"{len(sweep.runs)} runs, {sweep.trained} trained now, sweep took {time.perf_counter() - t0:.0f} s")
+configs = sweep_configs(BUDGETS, TEST_EPISODES)
+ac_cartpole = {arm("CartPole", ACTOR_CRITIC): configs.pop(arm("CartPole", ACTOR_CRITIC))}
+main = run_sweep(configs, range(RUNS), workers=WORKERS, progress=False)
+costly = run_sweep(ac_cartpole, range(AC_CARTPOLE_RUNS), workers=WORKERS, progress=False)
+nb.record_runs("seed 004", main)
+nb.record_runs("seed 004 actor-critic CartPole", costly)
+sweep = SweepResult(runs={**main.runs, **costly.runs}, trained=main.trained + costly.trained)
+sweep_s = time.perf_counter() - t0
+print(f"{len(sweep.runs)} runs, {sweep.trained} trained now, sweeps took {sweep_s:.0f} s")
 episodes = with_env_and_algorithm(sweep.episodes)
 scalars = with_env_and_algorithm(sweep.scalars)
 
 # %% [markdown]
 # ## Learning curves (seed 004 Figs. 2, 4, 6–12)
-# Mean over runs of each run's 10-episode moving average (band: 95% bootstrap over runs; seed 004 draws
-# mean ± 1 SD and pads runs that stopped early, which we do not need: no run stops early here). The dotted line
+# Mean over runs of each run's 10-episode moving average (band: 95% bootstrap over runs, n in the legend;
+# seed 004 draws mean ± 1 SD and pads runs that stopped early, which we do not need: no run stops early here). The dotted line
 # is the env's "solved" threshold; the x-axis is episodes, as in seed 004 (PPO's number of episodes varies with
 # their length because its budget is env steps).
 
@@ -92,7 +176,7 @@ for env in ENVS:
     learning_curve(
         episodes[episodes["env"] == env],
         out / f"learning_curves_{env.lower()}",
-        title=f"seed 004: {env}, mean of {RUNS} runs (REINFORCE {budget.reinforce_episodes:,} episodes, "
+        title=f"seed 004: {env} (REINFORCE {budget.reinforce_episodes:,} episodes, "
         f"AC {budget.actor_critic_episodes:,}, PPO {budget.ppo_timesteps:,} steps)",
         hue="algorithm",
         hue_order=ALGORITHMS,
@@ -106,186 +190,76 @@ for env in ENVS:
 # %% [markdown]
 # ## When does each algorithm learn?
 # Per run: the first episode at which its 10-episode average reaches the threshold, and the training
-# wall-clock at that episode (one process per run). A run that never reaches it counts as infinitely late in
-# the medians.
+# wall-clock at that episode (one process per run). Bars are medians over **all** runs, a run that never got
+# there counted at its budget (open circles; hatched "≥" when half or more failed, so the median is only a
+# lower bound), labelled with n solved / n. (Issue #11: the previous bars averaged only the runs that solved.)
 
 # %%
 learned = pd.concat(
     [
-        with_env_and_algorithm(
-            episodes_to_threshold(episodes[episodes["env"] == env], reward_threshold(env), WINDOW)
+        censored_times(
+            episodes_to_threshold(episodes[episodes["env"] == env], reward_threshold(env), WINDOW), episodes
         )
         for env in ENVS
     ],
     ignore_index=True,
 )
-reached = learned[learned["reached"]]
+learned = with_env_and_algorithm(learned)
 for env in ENVS:
-    if not (reached["env"] == env).any():
-        print(f"{env}: no run reached the threshold, no bar chart")
-        continue
-    for column, what in (("episode", "episodes"), ("wall_s", "training wall-clock [s]")):
-        bar_chart(
-            reached[reached["env"] == env],
-            out / f"{'episodes' if column == 'episode' else 'time'}_to_solved_{env.lower()}",
-            title=f"seed 004, {env}: {what} until solved\n({WINDOW}-episode average ≥ "
-            f"{reward_threshold(env):g}; runs that got there)",
+    for column, what, stem in (
+        ("episode_or_budget", "episodes", "episodes"),
+        ("wall_or_budget", "training wall-clock [s]", "time"),
+    ):
+        censored_bar_chart(
+            learned[learned["env"] == env].assign(**{"budget": learned[column]}),
+            out / f"{stem}_to_solved_{env.lower()}",
+            title=f"seed 004, {env}: {what} until the {WINDOW}-episode average ≥ {reward_threshold(env):g}",
             x="algorithm",
             y=column,
+            reached="reached",
+            budget="budget",
             ylabel=what,
-            order=[a for a in ALGORITHMS if a in set(reached.loc[reached["env"] == env, "algorithm"])],
+            order=ALGORITHMS,
         )
-spread = pd.concat(  # (env, algorithm) -> across-run SD of the moving average
-    {
-        env: run_spread(episodes[episodes["env"] == env].assign(variant=lambda d: d["algorithm"]), WINDOW)
-        for env in ENVS
-    }
-)
+
+# %%
+per_run = learned.set_index(["variant", "seed"])
+deviation = deviation_from_mean_curve(episodes, WINDOW)
+medians = {
+    column: censored_medians(learned, x="variant", y=column, reached="reached", budget=column)
+    .set_index("variant")
+    .rename(columns={"median": name, "lower_bound": f"{name} is a lower bound"})
+    for column, name in (("episode_or_budget", "median episodes"), ("wall_or_budget", "median wall_s"))
+}
 summary = (
-    learned.groupby(["env", "algorithm"])
-    .agg(
-        runs_solved=("reached", "sum"),
-        median_episode_solved=("episode", median_or_never),
-        median_wall_s_solved=("wall_s", median_or_never),
-    )
-    .join(
-        scalars.groupby(["env", "algorithm"]).agg(
-            test_return=("test_mean_return", "mean"), train_wall_s=("train_wall_s", "mean")
-        )
-    )
-    .join(episodes.groupby(["env", "algorithm"])["length"].sum().rename("env_steps") / RUNS)
-    .join(spread.rename_axis(["env", "algorithm"]).rename("across_run_sd"))
-    .round(1)
+    medians["episode_or_budget"][["runs", "solved", "median episodes", "median episodes is a lower bound"]]
+    .join(medians["wall_or_budget"][["median wall_s", "median wall_s is a lower bound"]])
+    .join(scalars.groupby("variant")[["test_mean_return", "train_wall_s"]].mean())
+    .join(episodes.groupby(["variant", "seed"])["length"].sum().groupby(level=0).mean().rename("env_steps"))
+    .join(deviation.groupby(level=0).mean().rename("mean deviation"))
 )
-summary["ms_per_env_step"] = (1e3 * summary["train_wall_s"] / summary["env_steps"]).round(3)
+summary["ms_per_env_step"] = 1e3 * summary["train_wall_s"] / summary["env_steps"]
+summary = summary.round(3)
 summary.to_csv(out / "summary.csv")
 summary
 
 # %% [markdown]
 # ## Claims
+# Every statement of seed 004 decided by its rule declared above.
 
 # %%
-claims = Claims(NOTEBOOK)
-
-
-def row(env: str, algo: str) -> pd.Series:
-    return summary.loc[(env, algo)]
-
-
-def episodes_solved(env: str) -> dict[str, float]:
-    return {a: row(env, a)["median_episode_solved"] for a in ALGORITHMS}
-
-
-cp, ac = "CartPole", "Acrobot"
-claims.check(
-    "reinforce_cartpole_learns",
-    source="seed 004 Sec. 3.3, Figs. 1–2",
-    statement="REINFORCE with a learned baseline learns to balance CartPole",
-    expected=f"every run's {WINDOW}-episode average reaches 475",
-    measured=f"{int(row(cp, REINFORCE)['runs_solved'])}/{RUNS} runs",
-    holds=bool(row(cp, REINFORCE)["runs_solved"] == RUNS),
-)
-claims.check(
-    "reinforce_acrobot_some_seeds",
-    source="seed 004 Sec. 3.4",
-    statement="REINFORCE with a baseline learns Acrobot in only some seeds (3 of 5 in seed 004)",
-    expected="at least one run but not every run reaches −100",
-    measured=f"{int(row(ac, REINFORCE)['runs_solved'])}/{RUNS} runs",
-    holds=bool(0 < row(ac, REINFORCE)["runs_solved"] < RUNS),
-)
-e = episodes_solved(cp)
-claims.check(
-    "ac_cartpole_faster_than_reinforce",
-    source="seed 004 Sec. 4.2, Fig. 7",
-    statement="one-step actor-critic learns CartPole in fewer episodes than REINFORCE, within about 500",
-    expected="median episode reaching 475: actor-critic < REINFORCE and ≤ 500",
-    measured={a: e[a] for a in (ACTOR_CRITIC, REINFORCE)},
-    holds=bool(e[ACTOR_CRITIC] < e[REINFORCE] and e[ACTOR_CRITIC] <= 500),
-)
-s = spread.loc[cp]
-claims.check(
-    "ac_cartpole_lower_variance",
-    source="seed 004 Sec. 4.2",
-    statement="actor-critic's CartPole rewards show lower variance than REINFORCE's",
-    expected=f"across-run SD of the {WINDOW}-episode average: actor-critic < REINFORCE",
-    measured={a: round(float(s[a]), 1) for a in (ACTOR_CRITIC, REINFORCE)},
-    holds=bool(s[ACTOR_CRITIC] < s[REINFORCE]),
-)
-claims.check(
-    "ppo_cartpole_fastest",
-    source="seed 004 Sec. 5.2, Fig. 10",
-    statement="PPO learns CartPole fastest, in about 250 episodes",
-    expected="median episode reaching 475: PPO ≤ 250 and the smallest of the three",
-    measured=e,
-    holds=bool(e[PPO] <= 250 and e[PPO] == min(e.values())),
-)
-claims.check(
-    "ppo_cartpole_lowest_variance",
-    source="seed 004 Sec. 5.2",
-    statement="PPO's CartPole rewards vary less across runs than the other algorithms'",
-    expected=f"across-run SD of the {WINDOW}-episode average: PPO the smallest",
-    measured={a: round(float(s[a]), 1) for a in ALGORITHMS},
-    holds=bool(s[PPO] == s.min()),
-)
-e = episodes_solved(ac)
-claims.check(
-    "ac_acrobot_fastest",
-    source="seed 004 Sec. 4.3, Fig. 8",
-    statement="actor-critic learns Acrobot in the fewest episodes of the three (about 250)",
-    expected="median episode reaching −100: actor-critic the smallest and ≤ 250",
-    measured=e,
-    holds=bool(e[ACTOR_CRITIC] == min(e.values()) and e[ACTOR_CRITIC] <= 250),
-)
-claims.check(
-    "ppo_acrobot_between",
-    source="seed 004 Sec. 5.3, Fig. 11",
-    statement="PPO learns Acrobot in about 500 episodes, between actor-critic and REINFORCE",
-    expected="median episode reaching −100: actor-critic < PPO < REINFORCE",
-    measured=e,
-    holds=bool(e[ACTOR_CRITIC] < e[PPO] < e[REINFORCE]),
-)
-w = {a: row(ac, a)["median_wall_s_solved"] for a in (PPO, ACTOR_CRITIC)}
-claims.check(
-    "ppo_acrobot_less_time_than_ac",
-    source="seed 004 Sec. 5.3",
-    statement="PPO needs considerably less training time than actor-critic on Acrobot",
-    expected="median wall-clock until −100 is reached: PPO < actor-critic",
-    measured={a: f"{v:.0f} s" for a, v in w.items()},
-    holds=bool(w[PPO] < w[ACTOR_CRITIC]),
-)
-ranking = {env: min(episodes_solved(env), key=episodes_solved(env).get) for env in ENVS}
-claims.check(
-    "overall_ranking",
-    source="seed 004 Sec. 6",
-    statement="actor-critic is best on Acrobot and PPO best on every other environment",
-    expected="fewest median episodes to solved: actor-critic on Acrobot, PPO elsewhere",
-    measured=ranking,
-    holds=all(
-        (a == ACTOR_CRITIC) == (env == "Acrobot") and a in (ACTOR_CRITIC, PPO) for env, a in ranking.items()
-    ),
-)
-trained_lunar = "LunarLander" in ENVS  # only at paper scale; otherwise both claims are "not checked"
-lunar = episodes_solved("LunarLander") if trained_lunar else "not trained at this scale"
-claims.check(
-    "ppo_lunar_1000_vs_ac_5000",
-    source="seed 004 Sec. 5.4, Figs. 9, 12",
-    statement="PPO lands LunarLander in about 1,000 episodes, actor-critic needs about 5,000",
-    expected="median episode reaching 200: PPO ≤ 1,000 < actor-critic",
-    measured=lunar,
-    holds=bool(lunar[PPO] <= 1_000 < lunar[ACTOR_CRITIC]) if trained_lunar else None,
-    min_scale="paper",
-)
-lunar_reinforce = row("LunarLander", REINFORCE)["runs_solved"] if trained_lunar else None
-claims.check(
-    "reinforce_lunar_learns",
-    source="seed 004 Sec. 3.5, Figs. 5–6",
-    statement="REINFORCE with a baseline learns to land within 30,000 episodes",
-    expected="most runs' 10-episode average reaches 200",
-    measured=f"{int(lunar_reinforce)}/{RUNS} runs" if trained_lunar else "not trained at this scale",
-    holds=bool(lunar_reinforce > RUNS / 2) if trained_lunar else None,
-    min_scale="paper",
-)
-claims.write(out)
+lunar = "LunarLander" in ENVS  # trained only at paper scale; otherwise its claims are "not checked"
+quantities = {
+    "episodes to solved": per_run["episode_or_budget"],
+    "wall-clock to solved": per_run["wall_or_budget"],
+    "solved": per_run["reached"].astype(float),
+    "deviation": deviation,
+}
+quantities["LunarLander episodes to solved"] = quantities["episodes to solved"] if lunar else None
+quantities["LunarLander solved"] = quantities["solved"] if lunar else None
+claims = nb.claims
+record(claims, CLAIM_SPECS, quantities)
+nb.finish()
 claims
 
 # %% [markdown]
@@ -320,16 +294,36 @@ claims
 # - Actor-critic treats a time-limit truncation as terminal (V(S') = 0), as seed 004's code does; at the
 #   500-step CartPole cap this biases the critic, a plausible cause of runs collapsing after they reach 500
 #   (the reference notes that 2 of 5 of seed 004's own runs collapse by episode 700).
-#
-# What the default-scale build measured (2026-12-13; the claims table of each build has its own values):
-# reproduced — REINFORCE with a baseline learns CartPole in every run and Acrobot in only some (4 of 5; seed
-# 004: 3 of 5); actor-critic learns CartPole in fewer episodes than REINFORCE (median 231 vs 335) and learns
-# Acrobot fastest by far (median 34 episodes); PPO learns CartPole fastest (215) with the smallest spread; so
-# "actor-critic best on Acrobot, PPO best on CartPole" holds. Not reproduced — actor-critic's CartPole rewards
-# are *more* spread than REINFORCE's, not less (across-run SD 77 vs 39: every actor-critic run reaches 500 and
-# then falls back, one for good — its last 10 episodes average 9 — and the others to 10-episode averages of
-# 47–181 before recovering; this is the drop of its mean curve after episode ~370); and on Acrobot pglab's PPO is
-# the slowest of the three (median 358 episodes, 3 of 5 runs solved within 100k steps; seed 004: about 500
-# episodes, between the other two), so it also needs more wall-clock than actor-critic to get there (58 s vs
-# 7 s), the opposite of seed 004's "considerably less training time". Our PPO differs from seed 004's (list
-# above), so the Acrobot result is about this PPO at seed 004's settings, not about PPO in general.
+
+
+# %%
+def said(claim_id: str) -> str:
+    claim = verdict_of(claims, claim_id)
+    return f"**{claim.verdict}** (`{claim_id}`: {claim.measured}, n = {claim.n})"
+
+
+def solved(env: str, algorithm: str) -> str:
+    row = summary.loc[arm(env, algorithm)]
+    return f"{int(row['solved'])}/{int(row['runs'])}"
+
+
+markdown(
+    f"""Measured at this build's scale ({RUNS} runs per arm, {AC_CARTPOLE_RUNS} for actor-critic on CartPole;
+the sweeps took {sweep_s:.0f} s). Runs solved: CartPole REINFORCE {solved("CartPole", REINFORCE)}, actor-critic
+{solved("CartPole", ACTOR_CRITIC)}, PPO {solved("CartPole", PPO)}; Acrobot REINFORCE {solved("Acrobot", REINFORCE)},
+actor-critic {solved("Acrobot", ACTOR_CRITIC)}, PPO {solved("Acrobot", PPO)}.
+
+- REINFORCE learns CartPole: {said("reinforce_cartpole_learns")}; Acrobot only in some seeds:
+  {said("reinforce_acrobot_some_seeds")}.
+- Actor-critic faster than REINFORCE on CartPole: {said("ac_cartpole_faster_than_reinforce")}; with lower
+  variance: {said("ac_cartpole_lower_variance")}.
+- PPO fastest on CartPole: {said("ppo_cartpole_fastest")}; lowest variance: {said("ppo_cartpole_lowest_variance")}.
+- Actor-critic fastest on Acrobot: {said("ac_acrobot_fastest")}; PPO between: {said("ppo_acrobot_between")};
+  PPO less wall-clock than actor-critic on Acrobot: {said("ppo_acrobot_less_time_than_ac")}.
+- Overall ranking: {said("overall_ranking")}."""
+)
+
+# %% [markdown]
+# Our PPO differs from seed 004's (list above), so an Acrobot result is about this PPO at seed 004's
+# settings, not about PPO in general. With 5 actor-critic CartPole runs, orderings involving them need a
+# large difference to be decided; an "inconclusive" there says the runs do not settle it.

@@ -80,3 +80,23 @@ def test_sweep_labels_split_back_into_env_and_algorithm():
     ]
     with pytest.raises(ValueError, match=re.escape("must read '<env> | <algorithm>', got 'PPO'")):
         with_env_and_algorithm(pd.DataFrame({"variant": ["PPO"]}))
+
+
+def test_censored_times_count_a_failure_at_its_budget():
+    from pglab.analysis.classic_control_004 import censored_times
+
+    episodes = _table({("a", 0): [10, 20, 30, 40], ("a", 1): [1, 1, 1, 1]})
+    learned = episodes_to_threshold(episodes, threshold=25, window=2)
+    out = censored_times(learned, episodes).set_index("seed")
+    # seed 0: 2-episode means 15, 25, 35 -> reached at episode 3, wall 1.5 s; seed 1 never: budget 4, 2.0 s
+    assert out.loc[0, "episode_or_budget"] == 3 and out.loc[0, "wall_or_budget"] == 1.5
+    assert out.loc[1, "episode_or_budget"] == 4 and out.loc[1, "wall_or_budget"] == 2.0
+
+
+def test_deviation_from_mean_curve_per_run():
+    from pglab.analysis.classic_control_004 import deviation_from_mean_curve
+
+    episodes = _table({("a", 0): [0, 0, 0], ("a", 1): [4, 4, 4], ("b", 0): [5, 5, 5], ("b", 1): [5, 5, 5]})
+    out = deviation_from_mean_curve(episodes, window=2)
+    # a: mean curve 2, each run 2 away; b: identical runs, no deviation
+    assert out.loc[("a", 0)] == 2.0 and out.loc[("a", 1)] == 2.0 and out.loc[("b", 0)] == 0.0

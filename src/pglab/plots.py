@@ -418,7 +418,8 @@ def censored_bar_chart(
             textcoords="offset points",
         )
     ax.set_xticks(range(len(data)), data[x])
-    ax.set_ylabel(f"{ylabel} (median; failures at budget, open circles)")
+    ax.set_ylim(0, 1.2 * ax.get_ylim()[1])  # room for the labels above the bars
+    ax.set_ylabel(f"{ylabel} (median;\nfailures at budget, open circles)")
     ax.set_title(title)
     ax.tick_params(axis="x", rotation=20)
     png = save(fig, path, data)

@@ -177,3 +177,29 @@ def run_spread(episodes: pd.DataFrame, window: int = 10) -> pd.Series:
         smooth = curves.rolling(window, min_periods=window).mean().dropna()
         spreads[variant] = float(smooth.std(axis=1, ddof=0).mean())
     return pd.Series(spreads, name="across-run SD")
+
+
+def censored_times(learned: pd.DataFrame, episodes: pd.DataFrame) -> pd.DataFrame:
+    """:func:`episodes_to_threshold`'s table with each run's time to the threshold right-censored at its
+    budget: ``episode_or_budget`` (the run's episodes if it never got there) and ``wall_or_budget`` (its whole
+    training wall-clock if it never got there). A failure needs at least its budget, so medians over these
+    count it as late, not as missing (reference ``statistics.md``, time-to-threshold with failures)."""
+    total_wall = episodes.groupby(["variant", "seed"])["wall_s"].max().rename("train_wall_s")
+    out = learned.join(total_wall, on=["variant", "seed"])
+    out["episode_or_budget"] = out["episode"].where(out["reached"], out["episodes"]).astype(float)
+    out["wall_or_budget"] = out["wall_s"].where(out["reached"], out["train_wall_s"]).astype(float)
+    return out
+
+
+def deviation_from_mean_curve(episodes: pd.DataFrame, window: int = 10) -> pd.Series:
+    """Per run (variant, seed): the mean absolute deviation of its ``window``-episode moving average from
+    its variant's mean curve (over the episodes every run of the variant has). One number per run whose mean
+    is the band width seed 004 calls "variance", so that arms can be compared with an interval over runs."""
+    values = {}
+    for variant, part in episodes.groupby("variant", sort=False):
+        curves = part.pivot_table(index="episode", columns="seed", values="return").dropna()
+        smooth = curves.rolling(window, min_periods=window).mean().dropna()
+        deviation = smooth.sub(smooth.mean(axis=1), axis=0).abs().mean()
+        for seed, value in deviation.items():
+            values[(variant, seed)] = float(value)
+    return pd.Series(values).rename_axis(["variant", "seed"])
