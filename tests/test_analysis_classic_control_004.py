@@ -15,9 +15,7 @@ from pglab.analysis.classic_control_004 import (
     REINFORCE,
     SEED_004_BUDGETS,
     episodes_to_threshold,
-    median_or_never,
     reward_threshold,
-    run_spread,
     seed_004_configs,
 )
 
@@ -44,19 +42,8 @@ def test_first_episode_of_the_moving_average_reaching_the_threshold():
     assert out.loc[("a", 0), "episode"] == 3 and out.loc[("a", 0), "wall_s"] == 1.5
     assert not out.loc[("a", 1), "reached"] and np.isnan(out.loc[("a", 1), "episode"])
     assert out.loc[("b", 0), "episode"] == 2 and out.loc[("b", 0), "episodes"] == 2
-    assert median_or_never(out["episode"]) == 3.0  # (2, 3, never)
-    assert median_or_never(pd.Series([np.nan, np.nan, 4.0])) == np.inf
     with pytest.raises(ValueError, match="window must be an int >= 1, got 0"):
         episodes_to_threshold(table, 10.0, window=0)
-
-
-def test_run_spread_is_the_across_run_sd_of_the_moving_average():
-    table = _table(
-        {("a", 0): [0, 2, 4, 6], ("a", 1): [2, 4, 6, 8], ("b", 0): [1, 1, 1, 1], ("b", 1): [1, 1, 1, 1]}
-    )
-    spread = run_spread(table, window=2)
-    # the two runs of "a" differ by 2 at every episode, so their moving averages differ by 2: SD (ddof 0) = 1
-    assert spread["a"] == pytest.approx(1.0) and spread["b"] == 0.0
 
 
 @pytest.mark.parametrize("env_name", ["CartPole", "Acrobot", "LunarLander"])

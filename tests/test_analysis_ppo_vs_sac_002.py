@@ -5,8 +5,8 @@ from __future__ import annotations
 import pandas as pd
 import pytest
 
-from pglab.results import RunResult, episodes_frame
 from pglab.analysis.ppo_vs_sac_002 import best_average, first_episodes, projected_env_steps, run_summary
+from pglab.results import RunResult, episodes_frame
 from pglab.sweep import SweepResult
 
 

@@ -5,7 +5,8 @@ The three algorithms are pglab's (:mod:`pglab.algos.reinforce`, :mod:`pglab.algo
 (``reference/lab_setups.md`` §2); :func:`seed_004_configs` builds them for one environment and a budget.
 The figure helpers turn a sweep's episodes table into the numbers seed 004 talks about: the episode at which
 a run first "learns" (its 10-episode moving average reaches the env's gymnasium ``reward_threshold``), the
-wall-clock it took to get there, and how much the runs spread. Nothing here trains anything.
+wall-clock it took to get there (failures censored at their budget), and how far each run strays from its
+algorithm's mean curve. Nothing here trains anything.
 """
 
 from __future__ import annotations
@@ -161,22 +162,6 @@ def episodes_to_threshold(episodes: pd.DataFrame, threshold: float, window: int 
             }
         )
     return pd.DataFrame(rows)
-
-
-def median_or_never(values: pd.Series) -> float:
-    """Median over runs counting a run that never reached the threshold as infinitely late (NaN -> inf)."""
-    return float(np.median(values.fillna(np.inf).to_numpy()))
-
-
-def run_spread(episodes: pd.DataFrame, window: int = 10) -> pd.Series:
-    """Per variant: the across-run standard deviation (ddof 0, seed 004's band) of the ``window``-episode moving
-    average, averaged over the episodes every run has; the "variance" seed 004's figures show."""
-    spreads = {}
-    for variant, part in episodes.groupby("variant", sort=False):
-        curves = part.pivot_table(index="episode", columns="seed", values="return").dropna()
-        smooth = curves.rolling(window, min_periods=window).mean().dropna()
-        spreads[variant] = float(smooth.std(axis=1, ddof=0).mean())
-    return pd.Series(spreads, name="across-run SD")
 
 
 def censored_times(learned: pd.DataFrame, episodes: pd.DataFrame) -> pd.DataFrame:
