@@ -88,6 +88,7 @@ def arm(env: str, algorithm: str) -> str:
 # more than half the runs solve; failures count as ≥ budget, reference `statistics.md`); the algorithms run
 # in separate processes, so comparisons are unpaired (bootstrap over runs). "About N episodes" in seed 004 is
 # taken as "median ≤ N", N from its text.
+# Nothing is tuned: every hyperparameter is seed 004's code's (its own grid search is not repeated).
 
 # %%
 SOONER = Ordering(higher_is_better=False, statistic="median")

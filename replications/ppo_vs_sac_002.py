@@ -15,8 +15,9 @@
 # # PPO vs SAC: reward and wall-clock against REINFORCE
 # Source: seed 002 (Table 1: PPO and SAC hyperparameters; Fig. 2: average reward and wall-clock time per run
 # of PPO and SAC beside the REINFORCE variants; Fig. 3: best average reward against the episodes needed) and
-# seed 001 (Figs. 6–7: reward histories of PPO and SAC; test returns after 50,000 steps, PPO 500 ± 0 and
-# SAC 495 ± 27, with SAC about 20× slower per run), on the lab's continuous cart-pole
+# seed 001 (Figs. 6–7: reward histories of PPO and SAC; its text: SAC "obviously much better" than PPO), with
+# the lab's published runs behind seed 001 (reference `lab_setups.md` §1.6: test returns after 50,000 steps,
+# PPO 500 ± 0 and SAC 495 ± 27, PPO 14.89 s and SAC 299.40 s per run), on the lab's continuous cart-pole
 # (`pglab/ContinuousCartPole-v0`: CartPole-v1 dynamics, one real action clipped to ±1 N, at most 500 steps).
 #
 # PPO and SAC are Stable-Baselines3's, with seed 002's Table 1 (PPO: all SB3 defaults; SAC: SB3 defaults
@@ -92,7 +93,7 @@ SAC_SCALED = f"SAC (SB3) ÷ {SAC_PPO_RATIO:.1f}"
 # different processes with different random streams, so every comparison is unpaired (bootstrap over runs).
 # `ppo_best_compromise` (issue #11: its time criterion was never exercised) is now two orderings that both
 # bite: PPO's reward above every REINFORCE variant's (the cheaper family) and its time below SAC's (the
-# other high-reward algorithm).
+# other high-reward algorithm). Nothing is tuned: every hyperparameter is seed 002's Table 1.
 
 # %%
 UNPAIRED, FASTER = Ordering(), Ordering(higher_is_better=False)

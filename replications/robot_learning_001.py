@@ -85,6 +85,7 @@ SLUG = {label: label.replace(" ", "").replace("=", "") for label in ORDER}
 # driving the same initial policy and env stream in every variant, so orderings are **paired by seed**.
 # Seed 001 reports a single run per variant (three for the normalized test) and no ±, so "matches seed 001"
 # is an equivalence with a margin of ±50% of its number, stated as such: a single run's spread is unknown.
+# Nothing is tuned: every hyperparameter is the lab's starter's.
 
 # %%
 PAIRED, LOWER = Ordering(paired=True), Ordering(paired=True, higher_is_better=False)

@@ -69,6 +69,7 @@ CONSTANT = ["B=20", "B=50", "B=80"]
 # registers CartPole-v1's). Seed 002 gives no ± for its curves, so no claim here is an equivalence. The
 # claim `rises_with_B` is the one rule for "a larger constant baseline learns better"; lab01's `larger_B_better`
 # cites it. The plateau is decided on the per-seed gains (B=50 − B=20 and B=80 − B=50 of the final return).
+# Nothing is tuned: every hyperparameter is the lab's starter's.
 
 # %%
 PAIRED = Ordering(paired=True)
