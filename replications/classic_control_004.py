@@ -30,8 +30,9 @@ from pglab.analysis.classic_control_004 import SEED_004_BUDGETS, Budget
 from pglab.experiment import scaled
 
 RUNS = scaled(smoke=1, default=10, paper=10)  # runs per algorithm and env (seed 004: 5; its Fig. 2 uses 10)
-# one-step actor-critic on CartPole costs ~195 s per run here (two optimiser steps per env step): fewer runs
-AC_CARTPOLE_RUNS = scaled(smoke=1, default=5, paper=10)
+# one-step actor-critic on CartPole costs ~195 s per run here (two optimiser steps per env step): 4 runs keep
+# the notebook within its share of the default build (2 rounds on 2 cores); its claims state n
+AC_CARTPOLE_RUNS = scaled(smoke=1, default=4, paper=10)
 BUDGETS = scaled(
     smoke={"CartPole": Budget(4, 2, 2_000), "Acrobot": Budget(2, 1, 2_000)},
     default={"CartPole": Budget(600, 500, 100_000), "Acrobot": Budget(1_000, 250, 100_000)},
@@ -326,5 +327,6 @@ actor-critic {solved("Acrobot", ACTOR_CRITIC)}, PPO {solved("Acrobot", PPO)}.
 
 # %% [markdown]
 # Our PPO differs from seed 004's (list above), so an Acrobot result is about this PPO at seed 004's
-# settings, not about PPO in general. With 5 actor-critic CartPole runs, orderings involving them need a
-# large difference to be decided; an "inconclusive" there says the runs do not settle it.
+# settings, not about PPO in general. With only `AC_CARTPOLE_RUNS` actor-critic CartPole runs (stated above),
+# orderings involving them need a large difference to be decided; an "inconclusive" there says the runs do
+# not settle it.
