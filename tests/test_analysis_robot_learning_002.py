@@ -69,5 +69,12 @@ def test_bad_specs_name_the_problem():
         Comparison(Threshold(1.0, "x"), "A", "B")
     with pytest.raises(ValueError, match="at least one Comparison"):
         ClaimSpec("x", "s", "s", "q", ())
+    with pytest.raises(ValueError, match=r"share one statistic, got \['mean', 'median'\]"):
+        ClaimSpec("x", "s", "s", "q", (ABOVE, Comparison(Ordering(statistic="median"), "A", "B")))
     with pytest.raises(KeyError, match="no runs of variant 'C'"):
         arm_means(_per_run(), ["C"])
+
+
+def test_arm_means_use_the_rules_statistic():
+    per_run = pd.Series([0.0, 1.0, 10.0], index=pd.MultiIndex.from_tuples([("A", 0), ("A", 1), ("A", 2)]))
+    assert arm_means(per_run, ["A"]) == {"A": 3.667} and arm_means(per_run, ["A"], "median") == {"A": 1.0}

@@ -17,7 +17,7 @@ import numpy as np
 import pandas as pd
 
 from pglab.claims import Claim, Claims
-from pglab.stats import Decision, Equivalence, Ordering, Threshold, all_of, runs_of
+from pglab.stats import Decision, Equivalence, Ordering, Threshold, all_of, iqm, runs_of
 
 Rule = Ordering | Equivalence | Threshold
 
@@ -73,6 +73,11 @@ class ClaimSpec:
     def __post_init__(self) -> None:
         if not self.parts:
             raise ValueError(f"ClaimSpec {self.id!r}: parts must hold at least one Comparison")
+        statistics = {part.rule.statistic for part in self.parts}
+        if len(statistics) > 1:
+            raise ValueError(
+                f"ClaimSpec {self.id!r}: parts must share one statistic, got {sorted(statistics)}"
+            )
 
     def arms(self) -> list[str]:
         return list(dict.fromkeys(arm for part in self.parts for arm in part.arms()))
@@ -85,9 +90,11 @@ class ClaimSpec:
         return all_of(decisions, rule=f"{self.quantity}: " + " AND ".join(d.rule for d in decisions))
 
 
-def arm_means(per_run: pd.Series, arms: Sequence[str]) -> dict[str, float]:
-    """Mean over runs of each arm to 4 significant digits (the measured values shown beside a verdict)."""
-    return {arm: float(f"{np.mean(runs_of(per_run, arm)):.4g}") for arm in arms}
+def arm_means(per_run: pd.Series, arms: Sequence[str], statistic: str = "mean") -> dict[str, float]:
+    """``statistic`` (mean, median or iqm) over the runs of each arm to 4 significant digits (the measured
+    values shown beside a verdict)."""
+    func = {"mean": np.mean, "median": np.median, "iqm": iqm}[statistic]
+    return {arm: float(f"{func(runs_of(per_run, arm)):.4g}") for arm in arms}
 
 
 def record(
@@ -103,7 +110,8 @@ def record(
             )
         values = per_run[spec.quantity]
         decision = None if values is None else spec.decide(values)
-        measured = None if values is None else arm_means(values, spec.arms())
+        statistic = spec.parts[0].rule.statistic  # a spec's parts share their statistic
+        measured = None if values is None else arm_means(values, spec.arms(), statistic)
         out.append(
             claims.reproduction(
                 spec.id,
