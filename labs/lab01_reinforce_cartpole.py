@@ -59,8 +59,6 @@ import torch
 
 from pglab.algos.reinforce import ReinforceConfig, discounted_returns, standardize
 from pglab.algos.sb3 import SB3PPOConfig
-from pglab.claims import Claims
-from pglab.envs.cartpole import ContinuousCartPoleEnv
 from pglab.analysis.lab01_reinforce_cartpole import (
     best_constant_baseline,
     initial_policy,
@@ -69,6 +67,8 @@ from pglab.analysis.lab01_reinforce_cartpole import (
     split_half_z,
     total_variance,
 )
+from pglab.claims import Claims
+from pglab.envs.cartpole import ContinuousCartPoleEnv
 from pglab.plots import bar_chart, learning_curve, line_plot
 from pglab.sweep import run_sweep
 
