@@ -1,4 +1,4 @@
-"""The batched twins equal gymnasium's own MountainCar-v0 and Pendulum-v1 step for step (exact equality)."""
+"""The batched twins equal gymnasium's own MountainCar-v0, Pendulum-v1, CartPole-v1 and Acrobot-v1 step for step."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-from pglab.envs.classic_batched import BatchedMountainCar, BatchedPendulum
+from pglab.envs.classic_batched import BatchedAcrobot, BatchedCartPole, BatchedMountainCar, BatchedPendulum
 
 SEEDS = [0, 1, 7, 123]
 
@@ -30,7 +30,8 @@ def _compare(twin, envs, seeds, choose, n_steps):
             assert obs[i].dtype == g_obs.dtype
             np.testing.assert_array_equal(obs[i], g_obs)
             assert reward[i] == g_reward
-            assert (terminated[i], truncated[i]) == (g_terminated, g_truncated)
+            # the twins' convention: a step that terminates at the limit is not also truncated
+            assert (terminated[i], truncated[i]) == (g_terminated, g_truncated and not g_terminated)
             if g_terminated or g_truncated:
                 np.testing.assert_array_equal(twin.reset(rngs, np.arange(len(envs)) == i)[i], env.reset()[0])
                 obs = twin.observation()
@@ -84,6 +85,32 @@ def test_pendulum_equals_gymnasium():
     assert counts["truncated"] == 2 * len(SEEDS) and counts["terminated"] == 0
 
 
+def test_cartpole_equals_gymnasium():
+    limit = 40  # short limit so that the run sees both failures and truncations
+    envs = [gym.make("CartPole-v1", max_episode_steps=limit) for _ in SEEDS]
+    twin = BatchedCartPole(len(SEEDS), max_episode_steps=limit)
+
+    def balance(obs, rng):  # push towards the pole's lean, 70% random: about as many failures as truncations
+        greedy = (obs[:, 2] + 0.5 * obs[:, 3] > 0).astype(np.int64)
+        return np.where(rng.random(len(obs)) < 0.7, rng.integers(0, 2, len(obs)), greedy)
+
+    counts = _compare(twin, envs, SEEDS, balance, 1500)
+    assert counts["terminated"] > 10 and counts["truncated"] > 10
+
+
+def test_acrobot_equals_gymnasium():
+    limit = 80
+    envs = [gym.make("Acrobot-v1", max_episode_steps=limit) for _ in SEEDS]
+    twin = BatchedAcrobot(len(SEEDS), max_episode_steps=limit)
+
+    def pump(obs, rng):  # torque along the second joint's velocity, 20% random: the goal in ~50-100 steps
+        greedy = np.where(obs[:, 5] > 0, 2, 0)
+        return np.where(rng.random(len(obs)) < 0.2, rng.integers(0, 3, len(obs)), greedy)
+
+    counts = _compare(twin, envs, SEEDS, pump, 1500)
+    assert counts["terminated"] > 5 and counts["truncated"] > 2
+
+
 def test_reset_draws_gymnasium_start_states():
     twin = BatchedPendulum(2)
     obs = twin.reset([np.random.default_rng(5), np.random.default_rng(6)])
@@ -100,6 +127,9 @@ def test_reset_draws_gymnasium_start_states():
         (lambda: BatchedMountainCar(2).step(np.array([0, 3])), r"action must be 2 ints in \{0, 1, 2\}"),
         (lambda: BatchedPendulum(1).step(np.array([np.nan])), r"action must be 1 torques \(not NaN\)"),
         (lambda: BatchedPendulum(2).reset([np.random.default_rng(0)]), "needs 2 generators, got 1"),
+        (lambda: BatchedCartPole(2).step(np.array([0, 2])), r"action must be 2 ints in \{0, 1\}, got"),
+        (lambda: BatchedAcrobot(1).step(np.array([0.5])), r"action must be 1 ints in \{0, 1, 2\}"),
+        (lambda: BatchedCartPole(1).set_state(np.zeros((1, 2))), r"state must have shape \(1, 4\)"),
     ],
 )
 def test_bad_input_raises(make, match):
