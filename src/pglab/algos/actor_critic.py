@@ -20,12 +20,13 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import gymnasium as gym
 import numpy as np
 import torch
 import torch.nn.functional as F
+from gymnasium.utils import seeding
 from tqdm.auto import tqdm
 
 from pglab.algos.reinforce import (
@@ -36,10 +37,11 @@ from pglab.algos.reinforce import (
     run_generators,
     summarize_tests,
 )
-from pglab.policies import INIT_SCHEMES, GaussianMLPPolicy, ValueMLP
+from pglab.envs.classic_batched import BatchedAcrobot, BatchedCartPole
+from pglab.policies import INIT_SCHEMES, CategoricalMLPPolicy, GaussianMLPPolicy, ValueMLP, mlp_init_arrays
 from pglab.results import RunResult, episodes_frame
 from pglab.seeding import seed_everything
-from pglab.validation import check_choice, check_int, check_real, check_widths
+from pglab.validation import check_choice, check_int, check_real, check_seeds, check_widths
 
 
 @dataclass(frozen=True)
@@ -157,3 +159,361 @@ class ActorCriticConfig:
         if isinstance(policy, GaussianMLPPolicy):
             scalars["final_sigma"] = float(policy.std()[0].detach())
         return RunResult(episodes_frame(returns, lengths, walls), {"test": test_table}, scalars)
+
+    def run_many(self, seeds: list[int], progress: bool = False) -> list[RunResult]:
+        """``[self.run(s) for s in seeds]``, trained together by the batched engine where it applies."""
+        return run_batched([(self, seed) for seed in check_seeds(seeds)], progress=progress)
+
+    @staticmethod
+    def run_group(pairs: list[tuple[ActorCriticConfig, int]], progress: bool = False) -> list[RunResult]:
+        """Train many ``(config, seed)`` pairs, batching those the engine can run together (see ``run_batched``)."""
+        return run_batched(pairs, progress=progress)
+
+
+# --------------------------------------------------------------------------------------------------
+# The batched engine: N runs in lockstep on numpy twins of the env, hand-written backprop, float64
+# --------------------------------------------------------------------------------------------------
+# Every run takes one env step and one update per tick, so all runs in the batch advance together: one
+# vectorised forward, sample, env step, backward and Adam step for all of them. A run whose episode ends is
+# reset at once (its own env generator, as ``env.reset()``), and leaves the batch when its budget is spent.
+#
+# Same algorithm as ``ActorCriticConfig.run``: the same initial parameters (``mlp_init_arrays`` from the
+# ``init`` stream), the same action uniforms (``Generator.choice(n, p)`` draws one ``random()`` per step and
+# returns the first index whose normalised cumulative probability exceeds it; the engine draws the uniforms in
+# blocks, which leaves the sequence unchanged), the same env (twins equal gymnasium step for step, see
+# ``tests/test_classic_batched.py``), the same losses and gradients, and torch's Adam formulas, all in float64.
+# What differs is the order of floating-point sums (numpy's matmul and exp against torch's kernels, and
+# torch's vectorised Adam possibly fusing multiply-adds), about 1e-16 relative per operation; the tests measure
+# the drift of parameters against the single run and check that episode returns are identical.
+
+#: The envs the engine simulates: gymnasium id -> numpy twin (same physics, float32 observations).
+BATCHED_ENVS = {"CartPole-v1": BatchedCartPole, "Acrobot-v1": BatchedAcrobot}
+#: Fields that may differ between the runs of one batch (everything else must be equal).
+PER_RUN_FIELDS = ("episodes", "test_episodes")
+#: torch.optim.Adam's defaults, which seed 004 uses.
+ADAM_BETAS, ADAM_EPS = (0.9, 0.999), 1e-8
+#: Action uniforms are drawn this many steps ahead per run.
+_UNIFORM_BLOCK = 1024
+
+
+def supports_batched(config: ActorCriticConfig) -> bool:
+    """Whether the batched engine can train ``config``: a Discrete-action env with a numpy twin."""
+    return isinstance(config, ActorCriticConfig) and config.env_id in BATCHED_ENVS
+
+
+def batch_key(config: ActorCriticConfig) -> tuple:
+    """Configs with equal keys can share one batch (they differ at most in :data:`PER_RUN_FIELDS`)."""
+    return tuple(getattr(config, f.name) for f in fields(config) if f.name not in PER_RUN_FIELDS)
+
+
+def run_batched(pairs: list[tuple[ActorCriticConfig, int]], progress: bool = False) -> list[RunResult]:
+    """Train every ``(config, seed)`` pair and return the results in the order of ``pairs``.
+
+    Pairs the engine supports are grouped by :func:`batch_key` and each group is trained as one batch; any
+    other pair (e.g. LunarLander-v3) runs ``config.run(seed)``.
+    """
+    pairs = list(pairs)
+    for config, _ in pairs:
+        if not isinstance(config, ActorCriticConfig):
+            raise TypeError(
+                f"run_batched takes (ActorCriticConfig, seed) pairs, got a {type(config).__name__}"
+            )
+    seeds = check_seeds([seed for _, seed in pairs])
+    results: list[RunResult | None] = [None] * len(pairs)
+    groups: dict[tuple, list[int]] = {}
+    for i, (config, seed) in enumerate(zip((c for c, _ in pairs), seeds, strict=True)):
+        if supports_batched(config):
+            groups.setdefault(batch_key(config), []).append(i)
+        else:
+            results[i] = config.run(seed, progress=progress)
+    for indices in groups.values():
+        batch = BatchedActorCritic([(pairs[i][0], seeds[i]) for i in indices])
+        batch.train(progress=progress)
+        for i, result in zip(indices, batch.results(), strict=True):
+            results[i] = result
+    return results
+
+
+class BatchedMLP:
+    """Where an MLP ``sizes[0] -> ... -> sizes[-1]`` (ReLU between layers) lives in a flat ``(n, D)`` array.
+
+    Layer ``l`` is ``W_l`` ``(in, out)`` (torch's ``weight`` transposed, row-major) followed by ``b_l``, from
+    column ``start`` on; one row per run.
+    """
+
+    def __init__(self, sizes: tuple[int, ...], start: int = 0) -> None:
+        self.sizes, self.start = sizes, start
+        self.offsets = [start]
+        for fan_in, fan_out in zip(sizes[:-1], sizes[1:], strict=True):
+            self.offsets.append(self.offsets[-1] + (fan_in + 1) * fan_out)
+        self.end = self.offsets[-1]
+
+    def views(self, flat: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
+        """``[(W (n, in, out), b (n, out)), ...]`` views into ``flat`` ``(n, D)``."""
+        layers = []
+        for k, (fan_in, fan_out) in enumerate(zip(self.sizes[:-1], self.sizes[1:], strict=True)):
+            first, mid = self.offsets[k], self.offsets[k] + fan_in * fan_out
+            layers.append((flat[:, first:mid].reshape(-1, fan_in, fan_out), flat[:, mid : mid + fan_out]))
+        return layers
+
+    def load(self, row: np.ndarray, layers: list[tuple[np.ndarray, np.ndarray]]) -> None:
+        """Write torch-layout ``[(weight (out, in), bias (out,)), ...]`` into one run's ``row`` ``(D,)``."""
+        for (weight, bias), (w, b) in zip(layers, self.views(row[None]), strict=True):
+            w[0], b[0] = weight.T, bias
+
+    def unload(self, row: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
+        """Inverse of :meth:`load`: torch-layout copies of the layers in ``row``."""
+        return [(w[0].T.copy(), b[0].copy()) for w, b in self.views(row[None])]
+
+    @staticmethod
+    def forward(layers, x: np.ndarray) -> tuple[np.ndarray, list[np.ndarray]]:
+        """Outputs ``(n, B, out)`` of each run's MLP at its inputs ``x`` ``(n, B, in)``, and every layer's input."""
+        inputs = [x]
+        for k, (w, b) in enumerate(layers):
+            out = np.matmul(inputs[-1], w)
+            out += b[:, None, :]
+            if k == len(layers) - 1:
+                return out, inputs
+            inputs.append(np.maximum(out, 0.0, out=out))
+        raise AssertionError("an MLP has at least one layer")
+
+    @staticmethod
+    def backward(layers, inputs: list[np.ndarray], grad_out: np.ndarray, grads) -> None:
+        """Write the gradient of ``sum grad_out * output`` wrt every layer into the views ``grads``.
+
+        ``grad_out`` is ``(n, B, out)``; the ReLU's derivative is 1 where its output is > 0 (torch's convention).
+        """
+        delta = grad_out
+        for k in range(len(layers) - 1, -1, -1):
+            grad_w, grad_b = grads[k]
+            np.matmul(inputs[k].transpose(0, 2, 1), delta, out=grad_w)
+            np.sum(delta, axis=1, out=grad_b)
+            if k:
+                delta = np.matmul(delta, layers[k][0].transpose(0, 2, 1))
+                delta *= inputs[k] > 0.0
+
+
+def adam_step(params, exp_avg, exp_avg_sq, grads, step_size, correction2_sqrt: float) -> None:
+    """torch.optim.Adam's update (``_multi_tensor_adam``, no weight decay), in place, on ``(n, D)`` arrays.
+
+    ``step_size`` is torch's ``(lr / (1 - beta1**t)) * -1`` per column ``(D,)``, ``correction2_sqrt`` its
+    ``(1 - beta2**t) ** 0.5``.
+    """
+    beta1, beta2 = ADAM_BETAS
+    scratch = grads - exp_avg
+    scratch *= 1.0 - beta1
+    exp_avg += scratch  # exp_avg.lerp_(grad, 1 - beta1)
+    exp_avg_sq *= beta2
+    np.multiply(grads, grads, out=scratch)
+    scratch *= 1.0 - beta2
+    exp_avg_sq += scratch  # .addcmul_(grad, grad, value=1 - beta2)
+    denom = np.sqrt(exp_avg_sq)
+    denom /= correction2_sqrt
+    denom += ADAM_EPS
+    np.multiply(exp_avg, step_size, out=scratch)  # param.addcdiv_(exp_avg, denom, value=step_size)
+    scratch /= denom
+    params += scratch
+
+
+class BatchedActorCritic:
+    """N one-step actor-critic runs (``(config, seed)`` pairs of one :func:`batch_key`) trained in lockstep.
+
+    ``train()``, then ``results()``. ``run_steps`` counts the environment steps of all runs so far.
+    """
+
+    #: Per-run arrays (first axis: the runs still training), compacted when runs finish.
+    _PER_RUN = (
+        "run_id", "budget", "params", "exp_avg", "exp_avg_sq", "uniforms", "obs", "discount", "total",
+        "length", "episode",
+    )  # fmt: skip
+
+    def __init__(self, pairs: list[tuple[ActorCriticConfig, int]]) -> None:
+        if not pairs:
+            raise ValueError("BatchedActorCritic needs at least one (config, seed) pair, got none")
+        self.configs = [config for config, _ in pairs]
+        self.seeds = check_seeds([seed for _, seed in pairs])
+        first = self.configs[0]
+        for config in self.configs:
+            if not supports_batched(config):
+                raise ValueError(
+                    f"BatchedActorCritic.env_id must be one of {tuple(BATCHED_ENVS)}, got {config.env_id!r}"
+                )
+            if batch_key(config) != batch_key(first):
+                differ = [
+                    f.name
+                    for f in fields(config)
+                    if f.name not in PER_RUN_FIELDS and getattr(config, f.name) != getattr(first, f.name)
+                ]
+                raise ValueError(
+                    f"BatchedActorCritic: runs of one batch may differ only in {PER_RUN_FIELDS}, not {differ}"
+                )
+        self.config = first
+        n = len(self.seeds)
+        spec = gym.spec(first.env_id)
+        probe = gym.make(first.env_id)
+        self.obs_dim, self.n_actions = obs_dim(probe), int(probe.action_space.n)
+        probe.close()
+        self.env = BATCHED_ENVS[first.env_id](n, max_episode_steps=spec.max_episode_steps)
+        self.actor = BatchedMLP((self.obs_dim, *first.hidden, self.n_actions))
+        self.critic = BatchedMLP((self.obs_dim, *first.value_hidden, 1), start=self.actor.end)
+        size = self.critic.end
+        self.lr = np.full(size, first.value_lr)
+        self.lr[: self.actor.end] = first.policy_lr
+
+        self.run_id = np.arange(n)
+        self.budget = np.array([config.episodes for config in self.configs])
+        self.params = np.zeros((n, size))
+        self.action_rngs, self.env_rngs = [], []
+        for k, seed in enumerate(self.seeds):
+            init_rng, action_rng = run_generators(seed)
+            self.actor.load(self.params[k], mlp_init_arrays(self.actor.sizes, first.init, init_rng))
+            self.critic.load(self.params[k], mlp_init_arrays(self.critic.sizes, first.init, init_rng))
+            self.action_rngs.append(action_rng)
+            self.env_rngs.append(seeding.np_random(seed)[0])  # as env.reset(seed=seed), then env.reset()
+        self.exp_avg, self.exp_avg_sq = np.zeros((n, size)), np.zeros((n, size))
+        self.grads = np.zeros((n, size))
+        self.adam_steps = 0  # every run in the batch takes one step per tick
+        self.uniforms = np.zeros((n, _UNIFORM_BLOCK))
+        self.obs = self.env.reset(self.env_rngs).astype(np.float64)
+        self.discount, self.total = np.ones(n), np.zeros(n)
+        self.length, self.episode = np.zeros(n, dtype=np.int64), np.zeros(n, dtype=np.int64)
+        self.tick, self.run_steps = 0, 0
+        # Logs (indexed by run id) and the finished runs' final parameters.
+        self.log_return = np.zeros((n, int(self.budget.max())))
+        self.log_length = np.zeros((n, int(self.budget.max())), dtype=np.int64)
+        self.log_wall = np.zeros((n, int(self.budget.max())))
+        self.final_params = np.zeros((n, size))
+        self.train_wall = np.zeros(n)
+
+    def train(self, progress: bool = False, max_seconds: float | None = None) -> None:
+        """Train until every run has spent its episode budget (or ``max_seconds`` passed: for benchmarks)."""
+        bar = tqdm(
+            total=int(self.budget.sum()), disable=not progress, desc=f"actor-critic x{len(self.seeds)}"
+        )
+        start = time.perf_counter()
+        while len(self.run_id):
+            if self.tick % _UNIFORM_BLOCK == 0:
+                for k, rng in enumerate(self.action_rngs):
+                    self.uniforms[k] = rng.random(_UNIFORM_BLOCK)
+            ended = self._step(self.uniforms[:, self.tick % _UNIFORM_BLOCK])
+            self.tick += 1
+            if ended.any():
+                self._end_episodes(np.flatnonzero(ended), time.perf_counter() - start)
+                bar.update(int(ended.sum()))
+                if max_seconds is not None and time.perf_counter() - start > max_seconds:
+                    break
+        bar.close()
+
+    def _step(self, uniforms: np.ndarray) -> np.ndarray:
+        """One env step and one actor-critic update of every run; returns which runs' episodes ended."""
+        config, obs = self.config, self.obs
+        actor, critic = self.actor.views(self.params), self.critic.views(self.params)
+        logits, actor_inputs = self.actor.forward(actor, obs[:, None, :])
+        logits = logits[:, 0]
+        # torch's Categorical(logits=...): logits - logsumexp(logits), probs = softmax of those
+        peak = logits.max(axis=1, keepdims=True)
+        normalized = logits - (np.log(np.exp(logits - peak).sum(axis=1, keepdims=True)) + peak)
+        probs = np.exp(normalized - normalized.max(axis=1, keepdims=True))
+        probs /= probs.sum(axis=1, keepdims=True)
+        cdf = np.cumsum(probs, axis=1)
+        cdf /= cdf[:, -1:]
+        action = (cdf <= uniforms[:, None]).sum(axis=1)  # Generator.choice: cdf.searchsorted(u, side="right")
+
+        next_obs32, reward, terminated, truncated = self.env.step(action)
+        next_obs = next_obs32.astype(np.float64)
+        values, critic_inputs = self.critic.forward(critic, np.stack([obs, next_obs], axis=1))
+        value, next_value = values[:, 0, 0], values[:, 1, 0]
+        terminal = terminated | (truncated & (not config.bootstrap_truncated))
+        target = reward + config.gamma * np.where(terminal, 0.0, next_value)
+        delta = target - value
+        rows = np.arange(len(action))
+        log_prob = normalized[rows, action]
+        loss = self.discount * (value - target) ** 2 + (-self.discount * delta) * log_prob
+        if not np.isfinite(loss).all():
+            bad = int(np.flatnonzero(~np.isfinite(loss))[0])
+            seed, episode = self.seeds[self.run_id[bad]], self.episode[bad]
+            raise FloatingPointError(f"actor-critic seed {seed}: non-finite loss at episode {episode}")
+
+        # critic: d/dv(S) of I * mse_loss(v(S), target); actor: d/dlogits of -I * delta * log softmax(logits)[A]
+        grad_value = 2.0 * (value - target) * self.discount
+        grad_logits = -probs
+        grad_logits[rows, action] += 1.0
+        grad_logits *= ((-self.discount) * delta)[:, None]
+        self.actor.backward(actor, actor_inputs, grad_logits[:, None, :], self.actor.views(self.grads))
+        critic_row = [inputs[:, :1] for inputs in critic_inputs]  # v(S') is not differentiated
+        self.critic.backward(critic, critic_row, grad_value[:, None, None], self.critic.views(self.grads))
+        self._adam()
+
+        if config.discount_updates:
+            self.discount *= config.gamma
+        self.obs = next_obs
+        self.total += reward
+        self.length += 1
+        self.run_steps += len(action)
+        return terminated | truncated
+
+    def _adam(self) -> None:
+        """One Adam step of every run (all runs share the step count: one step per tick)."""
+        self.adam_steps += 1
+        beta1, beta2 = ADAM_BETAS
+        step = float(self.adam_steps)
+        step_size = (self.lr / (1 - beta1**step)) * -1
+        adam_step(self.params, self.exp_avg, self.exp_avg_sq, self.grads, step_size, (1 - beta2**step) ** 0.5)
+
+    def _end_episodes(self, runs: np.ndarray, wall: float) -> None:
+        """Log the ended episodes, reset their envs (each from its own generator) and retire spent runs."""
+        ids, episode = self.run_id[runs], self.episode[runs]
+        self.log_return[ids, episode] = self.total[runs]
+        self.log_length[ids, episode] = self.length[runs]
+        self.log_wall[ids, episode] = wall
+        self.episode[runs] = episode + 1
+        mask = np.zeros(len(self.run_id), dtype=bool)
+        mask[runs] = True
+        self.obs[runs] = self.env.reset(self.env_rngs, mask)[runs]
+        self.discount[runs], self.total[runs], self.length[runs] = 1.0, 0.0, 0
+        finished = self.episode == self.budget
+        if finished.any():
+            self._retire(finished)
+
+    def _retire(self, finished: np.ndarray) -> None:
+        """Remove the runs that have spent their budget from the batch; the others keep stepping."""
+        ids = self.run_id[finished]
+        self.final_params[ids] = self.params[finished]
+        self.train_wall[ids] = self.log_wall[ids, self.episode[finished] - 1]
+        keep = ~finished
+        for name in self._PER_RUN:
+            setattr(self, name, getattr(self, name)[keep])
+        self.grads = self.grads[keep]
+        self.action_rngs = [rng for rng, kept in zip(self.action_rngs, keep, strict=True) if kept]
+        self.env_rngs = [rng for rng, kept in zip(self.env_rngs, keep, strict=True) if kept]
+        self.env.keep(keep)
+
+    def policy(self, k: int) -> CategoricalMLPPolicy:
+        """Run ``k``'s final policy as the torch module ``run`` trains (after training)."""
+        policy = CategoricalMLPPolicy(
+            self.obs_dim, self.n_actions, self.config.hidden, self.config.init, np.random.default_rng(0)
+        )
+        linears = [m for m in policy.logits_net.net if isinstance(m, torch.nn.Linear)]
+        with torch.no_grad():
+            for linear, (weight, bias) in zip(linears, self.actor.unload(self.final_params[k]), strict=True):
+                linear.weight.copy_(torch.from_numpy(weight))
+                linear.bias.copy_(torch.from_numpy(bias))
+        return policy
+
+    def results(self) -> list[RunResult]:
+        """One RunResult per run, in the order of the pairs, with its deterministic test episodes."""
+        if len(self.run_id):
+            raise RuntimeError("BatchedActorCritic.results(): training has not finished")
+        out = []
+        for k, (config, seed) in enumerate(zip(self.configs, self.seeds, strict=True)):
+            start = time.perf_counter()
+            test_returns, test_lengths = evaluate(self.policy(k), config.env_id, seed, config.test_episodes)
+            scalars, test_table = summarize_tests(test_returns, test_lengths)
+            scalars.update(train_wall_s=float(self.train_wall[k]), test_wall_s=time.perf_counter() - start)
+            frame = episodes_frame(
+                self.log_return[k, : config.episodes].tolist(),
+                self.log_length[k, : config.episodes].tolist(),
+                self.log_wall[k, : config.episodes].tolist(),
+            )
+            out.append(RunResult(frame, {"test": test_table}, scalars))
+        return out

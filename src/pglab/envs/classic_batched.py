@@ -89,6 +89,11 @@ class _BatchedClassic:
         self.state = state.copy()
         return self.observation()
 
+    def keep(self, mask: np.ndarray) -> None:
+        """Drop the copies where ``mask`` is False (e.g. learners that finished); the others are unchanged."""
+        self.state, self.elapsed = self.state[mask], self.elapsed[mask]
+        self.n_envs = len(self.state)
+
     def _discrete_action(self, action, n_actions: int) -> np.ndarray:
         """``action`` as an array, if it holds one int in ``{0, ..., n_actions - 1}`` per copy."""
         action = np.asarray(action)
@@ -233,6 +238,10 @@ class BatchedAcrobot(_BatchedClassic):
     def reset(self, rngs: Sequence[np.random.Generator], mask: np.ndarray | None = None) -> np.ndarray:
         self.fresh[slice(None) if mask is None else mask] = True
         return super().reset(rngs, mask)
+
+    def keep(self, mask: np.ndarray) -> None:
+        self.fresh = self.fresh[mask]
+        super().keep(mask)
 
     def set_state(self, state: np.ndarray) -> np.ndarray:
         self.fresh[:] = False
