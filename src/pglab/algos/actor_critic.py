@@ -190,8 +190,6 @@ class ActorCriticConfig:
 BATCHED_ENVS = {"CartPole-v1": BatchedCartPole, "Acrobot-v1": BatchedAcrobot}
 #: Fields that may differ between the runs of one batch (everything else must be equal).
 PER_RUN_FIELDS = ("episodes", "test_episodes")
-#: torch.optim.Adam's defaults, which seed 004 uses.
-ADAM_BETAS, ADAM_EPS = (0.9, 0.999), 1e-8
 #: Action uniforms are drawn this many steps ahead per run.
 _UNIFORM_BLOCK = 1024
 
@@ -278,41 +276,21 @@ class BatchedMLP:
         raise AssertionError("an MLP has at least one layer")
 
     @staticmethod
+    @staticmethod
     def backward(layers, inputs: list[np.ndarray], grad_out: np.ndarray, grads) -> None:
-        """Write the gradient of ``sum grad_out * output`` wrt every layer into the views ``grads``.
+        """Write the gradient of ``grad_out . output`` at one input per run wrt every layer into the views ``grads``.
 
-        ``grad_out`` is ``(n, B, out)``; the ReLU's derivative is 1 where its output is > 0 (torch's convention).
+        ``inputs`` are each layer's input ``(n, in)``, ``grad_out`` is ``(n, out)``; the ReLU's derivative is 1
+        where its output is > 0 (torch's convention).
         """
         delta = grad_out
         for k in range(len(layers) - 1, -1, -1):
             grad_w, grad_b = grads[k]
-            np.matmul(inputs[k].transpose(0, 2, 1), delta, out=grad_w)
-            np.sum(delta, axis=1, out=grad_b)
+            np.multiply(inputs[k][:, :, None], delta[:, None, :], out=grad_w)
+            grad_b[...] = delta
             if k:
-                delta = np.matmul(delta, layers[k][0].transpose(0, 2, 1))
+                delta = np.matmul(layers[k][0], delta[:, :, None])[:, :, 0]
                 delta *= inputs[k] > 0.0
-
-
-def adam_step(params, exp_avg, exp_avg_sq, grads, step_size, correction2_sqrt: float) -> None:
-    """torch.optim.Adam's update (``_multi_tensor_adam``, no weight decay), in place, on ``(n, D)`` arrays.
-
-    ``step_size`` is torch's ``(lr / (1 - beta1**t)) * -1`` per column ``(D,)``, ``correction2_sqrt`` its
-    ``(1 - beta2**t) ** 0.5``.
-    """
-    beta1, beta2 = ADAM_BETAS
-    scratch = grads - exp_avg
-    scratch *= 1.0 - beta1
-    exp_avg += scratch  # exp_avg.lerp_(grad, 1 - beta1)
-    exp_avg_sq *= beta2
-    np.multiply(grads, grads, out=scratch)
-    scratch *= 1.0 - beta2
-    exp_avg_sq += scratch  # .addcmul_(grad, grad, value=1 - beta2)
-    denom = np.sqrt(exp_avg_sq)
-    denom /= correction2_sqrt
-    denom += ADAM_EPS
-    np.multiply(exp_avg, step_size, out=scratch)  # param.addcdiv_(exp_avg, denom, value=step_size)
-    scratch /= denom
-    params += scratch
 
 
 class BatchedActorCritic:
@@ -323,7 +301,8 @@ class BatchedActorCritic:
 
     #: Per-run arrays (first axis: the runs still training), compacted when runs finish.
     _PER_RUN = (
-        "run_id", "budget", "params", "exp_avg", "exp_avg_sq", "uniforms", "obs", "discount", "total",
+        "run_id", "budget", "actor_params", "critic_params", "actor_grads", "critic_grads", "actor_exp_avg",
+        "critic_exp_avg", "actor_exp_avg_sq", "critic_exp_avg_sq", "uniforms", "obs", "discount", "total",
         "length", "episode",
     )  # fmt: skip
 
@@ -355,24 +334,30 @@ class BatchedActorCritic:
         probe.close()
         self.env = BATCHED_ENVS[first.env_id](n, max_episode_steps=spec.max_episode_steps)
         self.actor = BatchedMLP((self.obs_dim, *first.hidden, self.n_actions))
-        self.critic = BatchedMLP((self.obs_dim, *first.value_hidden, 1), start=self.actor.end)
-        size = self.critic.end
-        self.lr = np.full(size, first.value_lr)
-        self.lr[: self.actor.end] = first.policy_lr
+        self.critic = BatchedMLP((self.obs_dim, *first.value_hidden, 1))
 
         self.run_id = np.arange(n)
         self.budget = np.array([config.episodes for config in self.configs])
-        self.params = np.zeros((n, size))
+        self.actor_params, self.critic_params = np.zeros((n, self.actor.end)), np.zeros((n, self.critic.end))
         self.action_rngs, self.env_rngs = [], []
         for k, seed in enumerate(self.seeds):
             init_rng, action_rng = run_generators(seed)
-            self.actor.load(self.params[k], mlp_init_arrays(self.actor.sizes, first.init, init_rng))
-            self.critic.load(self.params[k], mlp_init_arrays(self.critic.sizes, first.init, init_rng))
+            self.actor.load(self.actor_params[k], mlp_init_arrays(self.actor.sizes, first.init, init_rng))
+            self.critic.load(self.critic_params[k], mlp_init_arrays(self.critic.sizes, first.init, init_rng))
             self.action_rngs.append(action_rng)
             self.env_rngs.append(seeding.np_random(seed)[0])  # as env.reset(seed=seed), then env.reset()
-        self.exp_avg, self.exp_avg_sq = np.zeros((n, size)), np.zeros((n, size))
-        self.grads = np.zeros((n, size))
-        self.adam_steps = 0  # every run in the batch takes one step per tick
+        self.actor_grads, self.critic_grads = (
+            np.zeros_like(self.actor_params),
+            np.zeros_like(self.critic_params),
+        )
+        self.actor_exp_avg, self.actor_exp_avg_sq = (
+            np.zeros_like(self.actor_params),
+            np.zeros_like(self.actor_params),
+        )
+        self.critic_exp_avg, self.critic_exp_avg_sq = (np.zeros_like(self.critic_params) for _ in range(2))
+        self.adam_step = torch.zeros(
+            (), dtype=torch.float32
+        )  # torch's step counter: every run steps every tick
         self.uniforms = np.zeros((n, _UNIFORM_BLOCK))
         self.obs = self.env.reset(self.env_rngs).astype(np.float64)
         self.discount, self.total = np.ones(n), np.zeros(n)
@@ -382,8 +367,45 @@ class BatchedActorCritic:
         self.log_return = np.zeros((n, int(self.budget.max())))
         self.log_length = np.zeros((n, int(self.budget.max())), dtype=np.int64)
         self.log_wall = np.zeros((n, int(self.budget.max())))
-        self.final_params = np.zeros((n, size))
+        self.final_actor, self.final_critic = (
+            np.zeros_like(self.actor_params),
+            np.zeros_like(self.critic_params),
+        )
         self.train_wall = np.zeros(n)
+        self._bind()
+
+    def _bind(self) -> None:
+        """(Re)build the layer views and the Adam tensors of the runs currently in the batch."""
+        self.actor_layers = self.actor.views(self.actor_params)
+        self.critic_layers = self.critic.views(self.critic_params)
+        self.actor_grad_layers = self.actor.views(self.actor_grads)
+        self.critic_grad_layers = self.critic.views(self.critic_grads)
+        # A (D,) row tensor per run: the kernel's vector/remainder split then depends on D only, not on n, so a
+        # run's numbers do not depend on the batch it is in (tested bitwise).
+        self.adam_tensors = [
+            [
+                list(torch.from_numpy(getattr(self, f"{net}_{part}")))
+                for part in ("params", "grads", "exp_avg", "exp_avg_sq")
+            ]
+            for net in ("actor", "critic")
+        ]
+
+    def _adam(self) -> None:
+        """One Adam step of every run, with torch's fused Adam kernel (what ``torch.optim.Adam(fused=True)`` runs).
+
+        Each run's parameters, gradients and moments are rows of ``(n, D)`` arrays, shared with the tensors; every
+        run in the batch has taken the same number of steps (one per tick), so one step counter serves all. One
+        pass over memory (``foreach`` takes a dozen).
+        """
+        self.adam_step += 1
+        steps = [self.adam_step] * len(self.run_id)
+        for (params, grads, exp_avg, exp_avg_sq), lr in zip(
+            self.adam_tensors, (self.config.policy_lr, self.config.value_lr), strict=True
+        ):
+            torch._fused_adam_(
+                params, grads, exp_avg, exp_avg_sq, [], steps,
+                lr=lr, beta1=0.9, beta2=0.999, weight_decay=0.0, eps=1e-8, amsgrad=False, maximize=False,
+            )  # fmt: skip
 
     def train(self, progress: bool = False, max_seconds: float | None = None) -> None:
         """Train until every run has spent its episode budget (or ``max_seconds`` passed: for benchmarks)."""
@@ -406,8 +428,7 @@ class BatchedActorCritic:
 
     def _step(self, uniforms: np.ndarray) -> np.ndarray:
         """One env step and one actor-critic update of every run; returns which runs' episodes ended."""
-        config, obs = self.config, self.obs
-        actor, critic = self.actor.views(self.params), self.critic.views(self.params)
+        config, obs, actor, critic = self.config, self.obs, self.actor_layers, self.critic_layers
         logits, actor_inputs = self.actor.forward(actor, obs[:, None, :])
         logits = logits[:, 0]
         # torch's Categorical(logits=...): logits - logsumexp(logits), probs = softmax of those
@@ -439,9 +460,9 @@ class BatchedActorCritic:
         grad_logits = -probs
         grad_logits[rows, action] += 1.0
         grad_logits *= ((-self.discount) * delta)[:, None]
-        self.actor.backward(actor, actor_inputs, grad_logits[:, None, :], self.actor.views(self.grads))
-        critic_row = [inputs[:, :1] for inputs in critic_inputs]  # v(S') is not differentiated
-        self.critic.backward(critic, critic_row, grad_value[:, None, None], self.critic.views(self.grads))
+        self.actor.backward(actor, [x[:, 0] for x in actor_inputs], grad_logits, self.actor_grad_layers)
+        critic_row = [x[:, 0] for x in critic_inputs]  # at S only: v(S') is not differentiated
+        self.critic.backward(critic, critic_row, grad_value[:, None], self.critic_grad_layers)
         self._adam()
 
         if config.discount_updates:
@@ -451,14 +472,6 @@ class BatchedActorCritic:
         self.length += 1
         self.run_steps += len(action)
         return terminated | truncated
-
-    def _adam(self) -> None:
-        """One Adam step of every run (all runs share the step count: one step per tick)."""
-        self.adam_steps += 1
-        beta1, beta2 = ADAM_BETAS
-        step = float(self.adam_steps)
-        step_size = (self.lr / (1 - beta1**step)) * -1
-        adam_step(self.params, self.exp_avg, self.exp_avg_sq, self.grads, step_size, (1 - beta2**step) ** 0.5)
 
     def _end_episodes(self, runs: np.ndarray, wall: float) -> None:
         """Log the ended episodes, reset their envs (each from its own generator) and retire spent runs."""
@@ -478,15 +491,18 @@ class BatchedActorCritic:
     def _retire(self, finished: np.ndarray) -> None:
         """Remove the runs that have spent their budget from the batch; the others keep stepping."""
         ids = self.run_id[finished]
-        self.final_params[ids] = self.params[finished]
+        self.final_actor[ids], self.final_critic[ids] = (
+            self.actor_params[finished],
+            self.critic_params[finished],
+        )
         self.train_wall[ids] = self.log_wall[ids, self.episode[finished] - 1]
         keep = ~finished
         for name in self._PER_RUN:
             setattr(self, name, getattr(self, name)[keep])
-        self.grads = self.grads[keep]
         self.action_rngs = [rng for rng, kept in zip(self.action_rngs, keep, strict=True) if kept]
         self.env_rngs = [rng for rng, kept in zip(self.env_rngs, keep, strict=True) if kept]
         self.env.keep(keep)
+        self._bind()
 
     def policy(self, k: int) -> CategoricalMLPPolicy:
         """Run ``k``'s final policy as the torch module ``run`` trains (after training)."""
@@ -495,7 +511,7 @@ class BatchedActorCritic:
         )
         linears = [m for m in policy.logits_net.net if isinstance(m, torch.nn.Linear)]
         with torch.no_grad():
-            for linear, (weight, bias) in zip(linears, self.actor.unload(self.final_params[k]), strict=True):
+            for linear, (weight, bias) in zip(linears, self.actor.unload(self.final_actor[k]), strict=True):
                 linear.weight.copy_(torch.from_numpy(weight))
                 linear.bias.copy_(torch.from_numpy(bias))
         return policy
