@@ -14,6 +14,10 @@ biased at the 500-step cap; ``bootstrap_truncated=True`` bootstraps instead.
 
 Random streams as in :mod:`pglab.algos.reinforce`: ``init`` (actor layers, then critic layers), ``actions`` (one
 draw per step), the env reset with ``seed`` then without, test episode ``i`` with ``eval_seed(seed, i)``.
+
+``run_many`` / ``run_group`` train many runs at once with :class:`BatchedActorCritic` (CartPole-v1, Acrobot-v1;
+other envs one run at a time): the same algorithm and random streams, N runs in lockstep on numpy twins of the
+env, about 13x the single run's env steps per second at N = 5 (``benchmarks/actor_critic_throughput.py``).
 """
 
 from __future__ import annotations
@@ -181,10 +185,14 @@ class ActorCriticConfig:
 # ``init`` stream), the same action uniforms (``Generator.choice(n, p)`` draws one ``random()`` per step and
 # returns the first index whose normalised cumulative probability exceeds it; the engine draws the uniforms in
 # blocks, which leaves the sequence unchanged), the same env (twins equal gymnasium step for step, see
-# ``tests/test_classic_batched.py``), the same losses and gradients, and torch's Adam formulas, all in float64.
-# What differs is the order of floating-point sums (numpy's matmul and exp against torch's kernels, and
-# torch's vectorised Adam possibly fusing multiply-adds), about 1e-16 relative per operation; the tests measure
-# the drift of parameters against the single run and check that episode returns are identical.
+# ``tests/test_classic_batched.py``), the same losses and gradients, and torch's Adam (its fused kernel, which
+# ``torch.optim.Adam(fused=True)`` runs: the same formulas as ``run``'s ``foreach`` Adam), all in float64.
+# What differs is rounding: numpy's matmul and exp against torch's kernels, the fused against the foreach Adam,
+# about 1e-16 relative per operation. Measured (tests/test_actor_critic_batched.py): parameters within 1e-15
+# (CartPole) to 1e-13 (Acrobot) of the single run's after 20 episodes, episode returns and test episodes
+# identical. Over a long run, rounding may eventually flip one sampled action, after which the two runs are
+# two samples of the same algorithm. Every operation is row-wise (Adam gets one tensor per run), so a run's
+# numbers do not depend on the other runs of its batch (tested bitwise).
 
 #: The envs the engine simulates: gymnasium id -> numpy twin (same physics, float32 observations).
 BATCHED_ENVS = {"CartPole-v1": BatchedCartPole, "Acrobot-v1": BatchedAcrobot}
@@ -235,13 +243,14 @@ def run_batched(pairs: list[tuple[ActorCriticConfig, int]], progress: bool = Fal
 class BatchedMLP:
     """Where an MLP ``sizes[0] -> ... -> sizes[-1]`` (ReLU between layers) lives in a flat ``(n, D)`` array.
 
-    Layer ``l`` is ``W_l`` ``(in, out)`` (torch's ``weight`` transposed, row-major) followed by ``b_l``, from
-    column ``start`` on; one row per run.
+    Layer ``l`` is ``W_l`` ``(in, out)`` (torch's ``weight`` transposed, row-major) followed by ``b_l``; one row
+    per run. The forward and backward passes are written out for all runs at once (checked against torch's
+    autograd by the batch-equals-single tests).
     """
 
-    def __init__(self, sizes: tuple[int, ...], start: int = 0) -> None:
-        self.sizes, self.start = sizes, start
-        self.offsets = [start]
+    def __init__(self, sizes: tuple[int, ...]) -> None:
+        self.sizes = sizes
+        self.offsets = [0]
         for fan_in, fan_out in zip(sizes[:-1], sizes[1:], strict=True):
             self.offsets.append(self.offsets[-1] + (fan_in + 1) * fan_out)
         self.end = self.offsets[-1]
@@ -275,7 +284,6 @@ class BatchedMLP:
             inputs.append(np.maximum(out, 0.0, out=out))
         raise AssertionError("an MLP has at least one layer")
 
-    @staticmethod
     @staticmethod
     def backward(layers, inputs: list[np.ndarray], grad_out: np.ndarray, grads) -> None:
         """Write the gradient of ``grad_out . output`` at one input per run wrt every layer into the views ``grads``.
@@ -346,18 +354,12 @@ class BatchedActorCritic:
             self.critic.load(self.critic_params[k], mlp_init_arrays(self.critic.sizes, first.init, init_rng))
             self.action_rngs.append(action_rng)
             self.env_rngs.append(seeding.np_random(seed)[0])  # as env.reset(seed=seed), then env.reset()
-        self.actor_grads, self.critic_grads = (
-            np.zeros_like(self.actor_params),
-            np.zeros_like(self.critic_params),
-        )
-        self.actor_exp_avg, self.actor_exp_avg_sq = (
-            np.zeros_like(self.actor_params),
-            np.zeros_like(self.actor_params),
-        )
-        self.critic_exp_avg, self.critic_exp_avg_sq = (np.zeros_like(self.critic_params) for _ in range(2))
+        for net in ("actor", "critic"):  # gradients and Adam moments, shaped like the parameters
+            for part in ("grads", "exp_avg", "exp_avg_sq"):
+                setattr(self, f"{net}_{part}", np.zeros_like(getattr(self, f"{net}_params")))
         self.adam_step = torch.zeros(
             (), dtype=torch.float32
-        )  # torch's step counter: every run steps every tick
+        )  # torch's float32 step count, shared by all runs
         self.uniforms = np.zeros((n, _UNIFORM_BLOCK))
         self.obs = self.env.reset(self.env_rngs).astype(np.float64)
         self.discount, self.total = np.ones(n), np.zeros(n)
@@ -491,10 +493,8 @@ class BatchedActorCritic:
     def _retire(self, finished: np.ndarray) -> None:
         """Remove the runs that have spent their budget from the batch; the others keep stepping."""
         ids = self.run_id[finished]
-        self.final_actor[ids], self.final_critic[ids] = (
-            self.actor_params[finished],
-            self.critic_params[finished],
-        )
+        self.final_actor[ids] = self.actor_params[finished]
+        self.final_critic[ids] = self.critic_params[finished]
         self.train_wall[ids] = self.log_wall[ids, self.episode[finished] - 1]
         keep = ~finished
         for name in self._PER_RUN:
