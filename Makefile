@@ -40,6 +40,7 @@ format: setup
 bench: setup
 	$(PY) benchmarks/reinforce_throughput.py
 	$(PY) benchmarks/ppo_speed.py
+	$(PY) benchmarks/actor_critic_throughput.py
 
 constraints:
 	$(PY) -m pip freeze --exclude-editable | grep -v '^pglab' > constraints.txt
