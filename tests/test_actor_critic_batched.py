@@ -140,3 +140,9 @@ def test_run_group_batches_what_it_can_and_runs_the_rest_alone():
 def test_bad_input_raises(call, error, match):
     with pytest.raises(error, match=match):
         call()
+
+
+def test_training_restores_subnormal_arithmetic():
+    """The engine flushes subnormals while it trains (speed) and restores IEEE gradual underflow after."""
+    _batched([(replace(CARTPOLE, episodes=2), 0)])
+    assert np.array([1e-300])[0] * 1e-10 > 0.0
