@@ -17,7 +17,7 @@ draw per step), the env reset with ``seed`` then without, test episode ``i`` wit
 
 ``run_many`` / ``run_group`` train many runs at once with :class:`BatchedActorCritic` (CartPole-v1, Acrobot-v1;
 other envs one run at a time): the same algorithm and random streams, N runs in lockstep on numpy twins of the
-env, about 13x the single run's env steps per second at N = 5 (``benchmarks/actor_critic_throughput.py``).
+env, about 12x the single run's env steps per second at N = 5 (``benchmarks/actor_critic_throughput.py``).
 """
 
 from __future__ import annotations
