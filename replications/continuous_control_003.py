@@ -57,7 +57,7 @@ import numpy as np
 import pandas as pd
 import torch
 
-from pglab.algos.ddpg import DDPGConfig, SB3DDPGConfig, SVG0Config, cosine_bandit, steps_to_threshold
+from pglab.algos.ddpg import DDPGConfig, SB3DDPGConfig, SVG0Config
 from pglab.algos.naf import NAFConfig, NAFNetwork, greedy_action_check
 from pglab.algos.trpo import (
     GaussianPolicy,
@@ -67,6 +67,7 @@ from pglab.algos.trpo import (
     bandit_exact_gradient,
     bandit_gradient_samples,
 )
+from pglab.analysis.continuous_control_003 import cosine_bandit, steps_to_threshold
 from pglab.claims import Claims
 from pglab.plots import bar_chart, learning_curve, line_plot, save, use_style
 from pglab.sweep import run_sweep
@@ -105,7 +106,7 @@ rng = np.random.default_rng(0)
 naf_checks = []
 for k in range(NAF_NETWORKS):
     torch.manual_seed(k)
-    net = NAFNetwork(obs_dim=3, act_dim=1, net_arch=(64, 64))
+    net = NAFNetwork(obs_dim=3, act_dim=1, hidden_sizes=(64, 64))
     naf_checks.append(greedy_action_check(net, 50, rng, grid_points=4_001).assign(network=k))
 naf_checks = pd.concat(naf_checks, ignore_index=True)
 print(naf_checks[["min_eig_P", "argmax_error", "abs_Q_mu_minus_V"]].describe().loc[["min", "max"]])
@@ -258,7 +259,7 @@ recent(3)
 off_common = dict(
     total_timesteps=OFF_STEPS,
     learning_starts=OFF_WARMUP,
-    net_arch=OFF_NET,
+    hidden_sizes=OFF_NET,
     batch_size=OFF_BATCH,
     eval_every=OFF_EVAL_EVERY,
     eval_episodes=EVAL_EPISODES,

@@ -25,7 +25,7 @@
 #
 # **What is reconstructed.** The deck has no trace definitions, step sizes, λ grid, discount, run counts or
 # numbers on its figures (its figures did not survive). The traces used here
-# (`pglab.algos.offpolicy`, equations in its docstring: `e = φ + γλρ' e`, `F = i + γλρ' F`,
+# (`pglab.algos.offpolicy.tabular`, equations in its docstring: `e = φ + γλρ' e`, `F = i + γλρ' F`,
 # `ψ = F ∇ln π + γλρ' ψ`) are a reconstruction that makes λ = 0 exactly Off-PAC and λ = 1 exactly the
 # gradient of the excursion objective J_b = Σ_s d_b(s) v(s); the step sizes are ones that worked in the
 # reference notes (§3.7) and are not the paper's. Off-PAC here is Degris et al.'s algorithm with a GTD(λ)
@@ -73,8 +73,7 @@ import pandas as pd
 from IPython.display import display
 
 from pglab.algos.offpolicy import GACConfig, OffPACConfig, QLearningConfig
-from pglab.algos.offpolicy_control import figure5_configs, figure6_configs
-from pglab.claims import Claims
+from pglab.algos.offpolicy.control import figure5_configs, figure6_configs
 from pglab.analysis.gac_offpolicy_000 import (
     ABSORBED,
     Panel,
@@ -93,6 +92,7 @@ from pglab.analysis.gac_offpolicy_000 import (
     theta_two_theta_frame,
     theta_two_theta_summary,
 )
+from pglab.claims import Claims
 from pglab.plots import learning_curve
 from pglab.sweep import run_sweep
 
@@ -126,7 +126,7 @@ gradient_error = float(gradient_check["max_abs_error"].max())
 
 # %%
 corridor_budget = dict(
-    alpha=CORRIDOR_ALPHA, beta=CORRIDOR_BETA, total_steps=CORRIDOR_STEPS, trace_every=CORRIDOR_TRACE_EVERY
+    alpha=CORRIDOR_ALPHA, beta=CORRIDOR_BETA, total_timesteps=CORRIDOR_STEPS, trace_every=CORRIDOR_TRACE_EVERY
 )
 corridor_configs = {
     f"GAC(λ={lam:g})": GACConfig(lam=lam, critic="td", **corridor_budget) for lam in CORRIDOR_LAMBDAS
@@ -184,7 +184,10 @@ display(corridor_table.round(4))
 
 # %%
 q_sweep = run_sweep(
-    {"Q-learning (ε=0.1)": QLearningConfig(total_steps=Q_STEPS)}, SEEDS, workers=WORKERS, desc="Q-learning"
+    {"Q-learning (ε=0.1)": QLearningConfig(total_timesteps=Q_STEPS)},
+    SEEDS,
+    workers=WORKERS,
+    desc="Q-learning",
 )
 q_final = q_sweep.scalars["final_pi_right_S0"]
 eps_greedy_values = {p: corridor_start_value(p) for p in (0.05, 0.95)}
@@ -236,7 +239,7 @@ print("log-log slope of the bias for ε <= 0.05:", {g: round(s, 3) for g, s in s
 
 # %%
 theta_budget = dict(
-    env_id="pglab/ThetaTwoTheta-v0", gamma=0.9, total_steps=THETA_STEPS, trace_every=THETA_TRACE_EVERY
+    env_id="pglab/ThetaTwoTheta-v0", gamma=0.9, total_timesteps=THETA_STEPS, trace_every=THETA_TRACE_EVERY
 )
 theta_configs = {
     "Off-PAC(λ=0, GTD critic)": OffPACConfig(
@@ -280,7 +283,7 @@ imani_budget = dict(
     env_id="pglab/ImaniCounterexample-v0",
     alpha=IMANI_ALPHA,
     beta=IMANI_BETA,
-    total_steps=IMANI_STEPS,
+    total_timesteps=IMANI_STEPS,
     trace_every=IMANI_TRACE_EVERY,
 )
 imani_configs = {
@@ -314,12 +317,12 @@ display(imani_table.round(4))
 # actions uniformly at random and rarely reaches the goal within its 5000-step cap. The *target* policy is
 # evaluated with learning frozen (5 episodes sampled from π, capped at 1000 steps; a failure counts as 1000).
 # Off-PAC (λ = 0) against GAC(λ = 0.5) and GAC(λ = 0.9), each with the step sizes of the short sweep
-# documented in `pglab.algos.offpolicy_control` (a reconstruction: the deck gives none). The deck evaluates
+# documented in `pglab.algos.offpolicy.control` (a reconstruction: the deck gives none). The deck evaluates
 # every 100 behaviour episodes; at default scale this notebook trains 100 episodes and evaluates every 10
 # (the paper budget is 1000 episodes, every 100).
 
 # %%
-mc_configs = figure5_configs(behaviour_episodes=MC_EPISODES, eval_every=MC_EVAL_EVERY)
+mc_configs = figure5_configs(episodes=MC_EPISODES, eval_every=MC_EVAL_EVERY)
 mc_sweep = run_sweep(mc_configs, list(range(CONTROL_RUNS)), workers=WORKERS, desc="Mountain Car")
 learning_curve(
     mc_sweep.table("eval"),
@@ -349,12 +352,12 @@ display(mc_table.round(3))
 # Pendulum-v1 (gymnasium dynamics), tile-coded (angle, angular velocity), linear Gaussian target policy
 # (μ = θ_μ·φ, σ = exp(θ_σ·φ)), uniform behaviour torques on [−2, 2] (ρ = 4 N(a; μ, σ²)), 200-step
 # episodes, γ = 0.9. Off-PAC (λ = 0) against GAC(λ = 0.5), with the step sizes documented in
-# `pglab.algos.offpolicy_control` (reconstruction; GAC(0.9) and γ = 0.99 did not learn there). The deck
+# `pglab.algos.offpolicy.control` (reconstruction; GAC(0.9) and γ = 0.99 did not learn there). The deck
 # gives no numbers: the target policy's return per 200-step episode starts near −1150 (θ = 0) and a
 # policy that swings the pendulum up and holds it scores roughly −150 to −250.
 
 # %%
-pendulum_configs = figure6_configs(behaviour_episodes=PENDULUM_EPISODES, eval_every=PENDULUM_EVAL_EVERY)
+pendulum_configs = figure6_configs(episodes=PENDULUM_EPISODES, eval_every=PENDULUM_EVAL_EVERY)
 pendulum_sweep = run_sweep(pendulum_configs, list(range(CONTROL_RUNS)), workers=WORKERS, desc="Pendulum")
 learning_curve(
     pendulum_sweep.table("eval"),
@@ -583,7 +586,7 @@ claims
 # %% [markdown]
 # ## Discussion
 # **Reproduced, with a reconstructed algorithm.** Every claim of the deck that can be checked on the two
-# tabular examples holds for the GAC(λ) reconstruction in `pglab.algos.offpolicy`. The exact harness shows
+# tabular examples holds for the GAC(λ) reconstruction in `pglab.algos.offpolicy.tabular`. The exact harness shows
 # why: at λ = 1 the expected GAC update equals ∇J_b for any critic (to 1e-8 against finite differences),
 # so its fixed point on the corridor is argmax J_b = 0.5917, the "≈ 0.6" of the deck. This is the optimum
 # of the *excursion* objective (cells weighted by the behaviour's visits ½, ⅓, ⅙), not of v(S0), whose
@@ -614,7 +617,7 @@ claims
 # the emphasis term at work, since Degris' λ alone does not fix it.
 #
 # **Mountain Car and Pendulum** use the step sizes of the short sweeps documented in
-# `pglab.algos.offpolicy_control` and a reduced budget at default scale (100 Mountain Car episodes instead of
+# `pglab.algos.offpolicy.control` and a reduced budget at default scale (100 Mountain Car episodes instead of
 # 1000). Uniform-random behaviour reached the goal within 5000 steps in 6.5% of its episodes (reference:
 # 6.4 per 100). From that data Off-PAC and GAC(0.5) learned target policies that reach the goal in about
 # 100–110 steps, but GAC(0.9) did not: after a first dip its target policy never reached the goal within the

@@ -98,7 +98,8 @@ def test_truncated_at_500_not_terminated():
         assert truncated == (t == 500)
 
 
-def test_termination_from_set_state_matches_cartpole_v1_then_warns_with_zero_reward():
+def test_termination_from_set_state_matches_cartpole_v1_then_stepping_raises_until_reset():
+    """The failing step is CartPole-v1's; a further step raises (CartPole-v1 only warns), as the tabular envs do."""
     env, ref = ContinuousCartPoleEnv(force_scale=10.0), gym.make("CartPole-v1").unwrapped
     env.reset(seed=0)
     ref.reset(seed=0)
@@ -106,10 +107,10 @@ def test_termination_from_set_state_matches_cartpole_v1_then_warns_with_zero_rew
     env.state, ref.state = start.copy(), start.copy()
     obs, reward, terminated, truncated, _ = env.step(_push(True))
     assert (reward, terminated, truncated) == ref.step(1)[1:4] == (1.0, True, False)
-    with pytest.warns(UserWarning, match="already returned terminated = True"):
-        _, reward, terminated, _, _ = env.step(_push(True))
-    with pytest.warns(UserWarning, match="already returned terminated = True"):
-        assert (reward, terminated) == ref.step(1)[1:3] == (0.0, True)
+    with pytest.raises(RuntimeError, match="after the episode terminated; call reset"):
+        env.step(_push(True))
+    env.reset(seed=1)
+    assert env.step(_push(True))[1:3] == (1.0, False)
 
 
 def _warnings_of(check, env) -> set[str]:
@@ -186,12 +187,12 @@ def test_unknown_option_is_named_through_gym_make():
 @pytest.mark.parametrize(
     ("kwargs", "pattern"),
     [
-        ({"force_scale": 0.0}, r"force_scale must be .*> 0.*got 0\.0"),
+        ({"force_scale": 0.0}, r"force_scale must be in \(0\.0, inf\), got 0\.0"),
         ({"force_scale": -1.0}, r"force_scale must be .*got -1\.0"),
         ({"force_scale": float("nan")}, r"force_scale must be a finite.*got nan"),
-        ({"action_bound": 0.0}, r"action_bound must be .*> 0 or None.*got 0\.0"),
-        ({"action_bound": float("inf")}, r"action_bound must be a finite.*or None.*got inf"),
-        ({"action_penalty": -0.1}, r"action_penalty must be .*>= 0, got -0\.1"),
+        ({"action_bound": 0.0}, r"action_bound must be in \(0\.0, .*\], got 0\.0"),
+        ({"action_bound": float("inf")}, r"action_bound must be a finite number in \(0\.0, .*\], got inf"),
+        ({"action_penalty": -0.1}, r"action_penalty must be in \[0\.0, inf\), got -0\.1"),
         ({"render_mode": "human"}, r"render_mode must be None or 'rgb_array', got 'human'"),
     ],
 )
@@ -204,7 +205,7 @@ def test_bad_option_values_raise_value_error_naming_them(kwargs, pattern):
 
 
 def test_bad_option_types_and_batched_arguments():
-    with pytest.raises(TypeError, match=r"force_scale must be a real number, got '1'"):
+    with pytest.raises(TypeError, match=r"force_scale must be a real number, got str '1'"):
         ContinuousCartPoleEnv(force_scale="1")
     with pytest.raises(ValueError, match=r"num_envs must be an int >= 1, got 0"):
         BatchedContinuousCartPole(0)

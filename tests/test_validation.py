@@ -13,6 +13,7 @@ import pytest
 import pglab
 from pglab.validation import (
     check_choice,
+    check_env_id,
     check_env_kwargs,
     check_int,
     check_real,
@@ -83,8 +84,8 @@ def test_check_real_message_names_field_value_and_interval():
         check_real("ReinforceConfig", "gamma", 1.5, 0, 1)
     assert str(info.value) == "ReinforceConfig.gamma must be in [0, 1], got 1.5"
     with pytest.raises(ValueError) as info:
-        check_real("ReinforceConfig", "lr", math.nan, 0, low_open=True)
-    assert str(info.value) == "ReinforceConfig.lr must be a finite number in (0, inf), got nan"
+        check_real("ReinforceConfig", "learning_rate", math.nan, 0, low_open=True)
+    assert str(info.value) == "ReinforceConfig.learning_rate must be a finite number in (0, inf), got nan"
     with pytest.raises(ValueError) as info:
         check_real("C", "x", 5.0, high=2.0, high_open=True)
     assert str(info.value) == "C.x must be in (-inf, 2.0), got 5.0"
@@ -141,8 +142,8 @@ def test_check_widths_accepts_tuples_of_positive_ints():
 )
 def test_check_widths_rejects(value, error):
     with pytest.raises(error) as info:
-        check_widths("DDPGConfig", "net_arch", value)
-    assert str(info.value) == f"DDPGConfig.net_arch must be a non-empty tuple of ints >= 1, got {value!r}"
+        check_widths("DDPGConfig", "hidden_sizes", value)
+    assert str(info.value) == f"DDPGConfig.hidden_sizes must be a non-empty tuple of ints >= 1, got {value!r}"
 
 
 def test_check_widths_allow_empty_still_rejects_bad_widths():
@@ -183,6 +184,63 @@ def test_check_env_kwargs():
         check_env_kwargs("C", ((1, 2),))
     with pytest.raises(TypeError, match=r"^C\.env_kwargs values must be JSON-serialisable"):
         check_env_kwargs("C", (("bound", object()),))
+
+
+# ---------------------------------------------------------------------------------------------------------
+# check_env_id
+
+
+def test_check_env_id_accepts_registered_ids_including_pglab_ones():
+    assert check_env_id("C", "env_id", "CartPole-v1") == "CartPole-v1"
+    assert check_env_id("C", "env_id", "pglab/ContinuousCartPole-v0") == "pglab/ContinuousCartPole-v0"
+
+
+def test_check_env_id_names_the_field_and_the_value():
+    with pytest.raises(ValueError) as info:
+        check_env_id("PPOConfig", "env_id", "NoSuchEnv-v0")
+    assert str(info.value) == (
+        "PPOConfig.env_id must be a registered gymnasium env id, e.g. 'CartPole-v1', got 'NoSuchEnv-v0'"
+    )
+    for value in (None, 3, ""):
+        with pytest.raises(TypeError, match=r"^C\.env_id must be a non-empty gymnasium env id string"):
+            check_env_id("C", "env_id", value)
+
+
+SPACE_CHECKED = [
+    "pglab.algos.reinforce:ReinforceConfig",
+    "pglab.algos.ppo:PPOConfig",
+    "pglab.algos.trpo:TRPOConfig",
+    "pglab.algos.ddpg:DDPGConfig",
+    "pglab.algos.naf:NAFConfig",
+    "pglab.algos.sb3:SB3PPOConfig",
+]
+
+
+def _config_class(path: str) -> type:
+    import importlib
+
+    module, name = path.split(":")
+    return getattr(importlib.import_module(module), name)
+
+
+@pytest.mark.parametrize("config_path", [*SPACE_CHECKED, "pglab.algos.actor_critic:ActorCriticConfig"])
+def test_configs_refuse_unknown_env_ids_at_construction(config_path):
+    config_class = _config_class(config_path)
+    with pytest.raises(
+        ValueError, match=rf"^{config_class.__name__}\.env_id must be a registered gymnasium env id"
+    ):
+        config_class(env_id="NoSuchEnv-v0")
+
+
+@pytest.mark.parametrize("config_path", SPACE_CHECKED)
+def test_configs_refuse_unsupported_spaces_at_construction(config_path):
+    """Blackjack-v1 (a Tuple observation space) is a one-line ValueError at construction, not a crash in training."""
+    config_class = _config_class(config_path)
+    name = config_class.__name__
+    with pytest.raises(
+        ValueError, match=rf"^{name}\.env_id='Blackjack-v1': the observation space must be a 1-D Box"
+    ):
+        config_class(env_id="Blackjack-v1")
 
 
 # ---------------------------------------------------------------------------------------------------------

@@ -33,14 +33,8 @@ import torch.nn.functional as F
 from gymnasium.utils import seeding
 from tqdm.auto import tqdm
 
-from pglab.algos.reinforce import (
-    env_action,
-    evaluate,
-    make_policy,
-    obs_dim,
-    run_generators,
-    summarize_tests,
-)
+from pglab.algos.common.episodic import env_action, make_policy, obs_dim, run_generators
+from pglab.algos.common.evaluation import run_tests
 from pglab.envs.classic_batched import BatchedAcrobot, BatchedCartPole
 from pglab.policies import INIT_SCHEMES, CategoricalMLPPolicy, GaussianMLPPolicy, ValueMLP, mlp_init_arrays
 from pglab.results import RunResult, episodes_frame
@@ -56,15 +50,15 @@ class ActorCriticConfig:
     """Gymnasium env id (seed 004: CartPole-v1, Acrobot-v1, LunarLander-v3); Box(k) actions get a Gaussian policy."""
     episodes: int = 700
     """Training episodes (seed 004: CartPole 700, Acrobot 250, LunarLander 5000)."""
-    hidden: tuple[int, ...] = (128, 64)
+    hidden_sizes: tuple[int, ...] = (128, 64)
     """Hidden widths of the actor MLP, ReLU (seed 004)."""
-    value_hidden: tuple[int, ...] = (128, 64)
+    value_hidden_sizes: tuple[int, ...] = (128, 64)
     """Hidden widths of the critic MLP, ReLU (seed 004)."""
     init: str = "uniform"
     """Init of both MLPs: ``uniform`` (torch Linear's default, as seed 004) or ``normal`` (N(0, 1), the lab's)."""
-    policy_lr: float = 1e-4
+    learning_rate: float = 1e-4
     """Adam step size of the actor (seed 004, all envs)."""
-    value_lr: float = 1e-3
+    value_learning_rate: float = 1e-3
     """Adam step size of the critic (seed 004, all envs)."""
     gamma: float = 0.99
     """Discount factor (seed 004)."""
@@ -86,11 +80,11 @@ class ActorCriticConfig:
         if self.env_id not in gym.registry:
             raise ValueError(f"{name}.env_id must be a registered gymnasium env id, got {self.env_id!r}")
         check_int(name, "episodes", self.episodes, low=1)
-        check_widths(name, "hidden", self.hidden)
-        check_widths(name, "value_hidden", self.value_hidden)
+        check_widths(name, "hidden_sizes", self.hidden_sizes)
+        check_widths(name, "value_hidden_sizes", self.value_hidden_sizes)
         check_choice(name, "init", self.init, INIT_SCHEMES)
-        check_real(name, "policy_lr", self.policy_lr, low=0, low_open=True)
-        check_real(name, "value_lr", self.value_lr, low=0, low_open=True)
+        check_real(name, "learning_rate", self.learning_rate, low=0, low_open=True)
+        check_real(name, "value_learning_rate", self.value_learning_rate, low=0, low_open=True)
         check_real(name, "gamma", self.gamma, low=0, high=1)
         for flag in ("discount_updates", "bootstrap_truncated", "learn_sigma"):
             if not isinstance(getattr(self, flag), bool):
@@ -114,13 +108,13 @@ class ActorCriticConfig:
         seed_everything(seed)
         init_rng, action_rng = run_generators(seed)
         env = gym.make(self.env_id)
-        policy = make_policy(env, self.hidden, self.init, self.sigma, self.learn_sigma, init_rng)
-        value = ValueMLP(obs_dim(env), self.value_hidden, self.init, init_rng)
+        policy = make_policy(env, self.hidden_sizes, self.init, self.sigma, self.learn_sigma, init_rng)
+        value = ValueMLP(obs_dim(env), self.value_hidden_sizes, self.init, init_rng)
         # One Adam over both nets (a parameter group each, so each keeps its own step size; the update of every
         # parameter is that of a separate Adam) in torch's multi-tensor form: less Python overhead per step.
         groups = [
-            {"params": policy.parameters(), "lr": self.policy_lr},
-            {"params": value.parameters(), "lr": self.value_lr},
+            {"params": policy.parameters(), "lr": self.learning_rate},
+            {"params": value.parameters(), "lr": self.value_learning_rate},
         ]
         optimizer = torch.optim.Adam(groups, foreach=True)
 
@@ -157,8 +151,9 @@ class ActorCriticConfig:
         env.close()
         train_wall = time.perf_counter() - start
 
-        test_returns, test_lengths = evaluate(policy, self.env_id, seed, self.test_episodes)
-        scalars, test_table = summarize_tests(test_returns, test_lengths)
+        scalars, test_table = run_tests(
+            lambda o: env_action(env, policy.act_deterministic(o)), self.env_id, (), seed, self.test_episodes
+        )
         scalars.update(train_wall_s=train_wall, test_wall_s=time.perf_counter() - start - train_wall)
         if isinstance(policy, GaussianMLPPolicy):
             scalars["final_sigma"] = float(policy.std()[0].detach())
@@ -341,8 +336,8 @@ class BatchedActorCritic:
         self.obs_dim, self.n_actions = obs_dim(probe), int(probe.action_space.n)
         probe.close()
         self.env = BATCHED_ENVS[first.env_id](n, max_episode_steps=spec.max_episode_steps)
-        self.actor = BatchedMLP((self.obs_dim, *first.hidden, self.n_actions))
-        self.critic = BatchedMLP((self.obs_dim, *first.value_hidden, 1))
+        self.actor = BatchedMLP((self.obs_dim, *first.hidden_sizes, self.n_actions))
+        self.critic = BatchedMLP((self.obs_dim, *first.value_hidden_sizes, 1))
 
         self.run_id = np.arange(n)
         self.budget = np.array([config.episodes for config in self.configs])
@@ -402,7 +397,7 @@ class BatchedActorCritic:
         self.adam_step += 1
         steps = [self.adam_step] * len(self.run_id)
         for (params, grads, exp_avg, exp_avg_sq), lr in zip(
-            self.adam_tensors, (self.config.policy_lr, self.config.value_lr), strict=True
+            self.adam_tensors, (self.config.learning_rate, self.config.value_learning_rate), strict=True
         ):
             torch._fused_adam_(
                 params, grads, exp_avg, exp_avg_sq, [], steps,
@@ -518,7 +513,7 @@ class BatchedActorCritic:
     def policy(self, k: int) -> CategoricalMLPPolicy:
         """Run ``k``'s final policy as the torch module ``run`` trains (after training)."""
         policy = CategoricalMLPPolicy(
-            self.obs_dim, self.n_actions, self.config.hidden, self.config.init, np.random.default_rng(0)
+            self.obs_dim, self.n_actions, self.config.hidden_sizes, self.config.init, np.random.default_rng(0)
         )
         linears = [m for m in policy.logits_net.net if isinstance(m, torch.nn.Linear)]
         with torch.no_grad():
@@ -534,8 +529,9 @@ class BatchedActorCritic:
         out = []
         for k, (config, seed) in enumerate(zip(self.configs, self.seeds, strict=True)):
             start = time.perf_counter()
-            test_returns, test_lengths = evaluate(self.policy(k), config.env_id, seed, config.test_episodes)
-            scalars, test_table = summarize_tests(test_returns, test_lengths)
+            scalars, test_table = run_tests(
+                self.policy(k).act_deterministic, config.env_id, (), seed, config.test_episodes
+            )
             scalars.update(train_wall_s=float(self.train_wall[k]), test_wall_s=time.perf_counter() - start)
             frame = episodes_frame(
                 self.log_return[k, : config.episodes].tolist(),

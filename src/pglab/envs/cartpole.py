@@ -22,6 +22,8 @@ from gymnasium import logger, spaces
 from gymnasium.envs.classic_control import utils
 from gymnasium.utils import seeding
 
+from pglab.validation import check_real
+
 # CartPole-v1 constants, written exactly as in gymnasium's classic_control/cartpole.py so the floats agree.
 GRAVITY = 9.8
 MASSCART = 1.0
@@ -84,32 +86,18 @@ def survival_reward(clipped_action: np.ndarray, action_penalty: float) -> np.nda
     return 1.0 - action_penalty * np.square(clipped_action)
 
 
-def _real(owner: str, name: str, value) -> float:
-    if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise TypeError(f"{owner}.{name} must be a real number, got {value!r} ({type(value).__name__})")
-    return float(value)
-
-
 def _check_options(
     owner: str, force_scale: float, action_bound: float | None, action_penalty: float
 ) -> tuple[float, float | None, float]:
     """Validate the shared options; return them as floats (``action_bound`` rounded to the float32 Box bound)."""
-    force_scale = _real(owner, "force_scale", force_scale)
-    if not (math.isfinite(force_scale) and force_scale > 0):
-        raise ValueError(
-            f"{owner}.force_scale must be a finite number > 0 (newtons per action unit), got {force_scale!r}"
+    force_scale = check_real(owner, "force_scale", force_scale, 0.0, low_open=True)
+    if action_bound is not None:  # None: unbounded
+        action_bound = check_real(
+            owner, "action_bound", action_bound, 0.0, float(np.finfo(np.float32).max), low_open=True
         )
-    if action_bound is not None:
-        action_bound = _real(owner, "action_bound", action_bound)
-        if not (0 < action_bound <= float(np.finfo(np.float32).max)):  # also rejects nan and inf
-            raise ValueError(
-                f"{owner}.action_bound must be a finite number > 0 or None (unbounded), got {action_bound!r}"
-            )
         # Clip to exactly the float32 bound the agent sees in action_space, so in-space actions are untouched.
         action_bound = float(np.float32(action_bound))
-    action_penalty = _real(owner, "action_penalty", action_penalty)
-    if not (math.isfinite(action_penalty) and action_penalty >= 0):
-        raise ValueError(f"{owner}.action_penalty must be a finite number >= 0, got {action_penalty!r}")
+    action_penalty = check_real(owner, "action_penalty", action_penalty, 0.0)
     return force_scale, action_bound, action_penalty
 
 
@@ -143,7 +131,8 @@ class ContinuousCartPoleEnv(gym.Env):
 
     Reward: ``1 - action_penalty * a**2`` per step, including the failing step, where ``a`` is the *clipped*
     action (in action units, not newtons) -- the lab's Question 2.2 mitigation; with the default penalty 0 it is
-    the +1 survival reward. Stepping after ``terminated`` warns and gives reward 0, as gymnasium's CartPole does.
+    the +1 survival reward. Stepping after ``terminated`` raises ``RuntimeError`` (call ``reset()``), as the
+    tabular envs do (gymnasium's CartPole only warns).
     The env has no step cap: ``pglab/ContinuousCartPole-v0`` adds ``TimeLimit(500)`` (``truncated``).
 
     Options (keyword-only):
@@ -178,38 +167,28 @@ class ContinuousCartPoleEnv(gym.Env):
         self.action_space = _action_space(self.action_bound)
         self.observation_space = spaces.Box(-OBS_HIGH, OBS_HIGH, dtype=np.float32)
         self.state: np.ndarray | None = None
-        self.steps_beyond_terminated: int | None = None
+        self._terminated = False
 
     def step(self, action):
         if self.state is None:
             raise RuntimeError("ContinuousCartPoleEnv: call reset() before step()")
+        if self._terminated:
+            raise RuntimeError(
+                "ContinuousCartPoleEnv: step() after the episode terminated; call reset() first"
+            )
         a = _finite_actions(type(self).__name__, action, ((1,),))
         if self.action_bound is not None:
             a = np.clip(a, -self.action_bound, self.action_bound)
         self.state = cartpole_dynamics(self.state, self.force_scale * a[0])
-        terminated = bool(cartpole_failed(self.state))
-
-        if not terminated:
-            reward = float(survival_reward(a[0], self.action_penalty))
-        elif self.steps_beyond_terminated is None:  # the pole just fell: the failing step is still rewarded
-            self.steps_beyond_terminated = 0
-            reward = float(survival_reward(a[0], self.action_penalty))
-        else:
-            if self.steps_beyond_terminated == 0:
-                logger.warn(
-                    "You are calling 'step()' even though this environment has already returned terminated = True. "
-                    "You should always call 'reset()' once you receive 'terminated = True' -- any further steps "
-                    "are undefined behavior."
-                )
-            self.steps_beyond_terminated += 1
-            reward = 0.0
-        return self.state.astype(np.float32), reward, terminated, False, {}
+        self._terminated = bool(cartpole_failed(self.state))
+        reward = float(survival_reward(a[0], self.action_penalty))  # the failing step is still rewarded
+        return self.state.astype(np.float32), reward, self._terminated, False, {}
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
         low, high = utils.maybe_parse_reset_bounds(options, RESET_LOW, RESET_HIGH)
         self.state = self.np_random.uniform(low=low, high=high, size=(4,))
-        self.steps_beyond_terminated = None
+        self._terminated = False
         return self.state.astype(np.float32), {}
 
     def render(self):
