@@ -30,9 +30,6 @@ from pglab.analysis.classic_control_004 import SEED_004_BUDGETS, Budget
 from pglab.experiment import scaled
 
 RUNS = scaled(smoke=1, default=10, paper=10)  # runs per algorithm and env (seed 004: 5; its Fig. 2 uses 10)
-# one-step actor-critic on CartPole costs ~195 s per run here (two optimiser steps per env step): 4 runs keep
-# the notebook within its share of the default build (2 rounds on 2 cores); its claims state n
-AC_CARTPOLE_RUNS = scaled(smoke=1, default=4, paper=10)
 BUDGETS = scaled(
     smoke={"CartPole": Budget(4, 2, 2_000), "Acrobot": Budget(2, 1, 2_000)},
     default={"CartPole": Budget(600, 500, 100_000), "Acrobot": Budget(1_000, 250, 100_000)},
@@ -67,7 +64,7 @@ from pglab.claims import ClaimSpec, Comparison, claims_table, record, verdict_of
 from pglab.notebook import markdown, start_notebook
 from pglab.plots import censored_bar_chart, censored_medians, learning_curve
 from pglab.stats import Equivalence, Ordering, Threshold
-from pglab.sweep import SweepResult, run_sweep
+from pglab.sweep import run_sweep
 
 nb = start_notebook("classic_control_004")
 out = nb.out
@@ -149,17 +146,16 @@ claims_table(CLAIM_SPECS)
 # %% [markdown]
 # ## Runs
 # One sweep trains every (env, algorithm, seed) not yet in the results store, spread over the worker
-# processes; actor-critic on CartPole runs `AC_CARTPOLE_RUNS` seeds (its claims state that n).
+# processes. REINFORCE and the one-step actor-critic train in their batched engines (N runs in lockstep,
+# each equal to its single-run loop: `pglab.algos.reinforce.batched`, `pglab.algos.actor_critic.run_batched`),
+# PPO one run per task. A batched run's wall-clock is its batch's (all N runs share each tick), so its
+# time-to-solved is the time this build needed for those runs, not that of a run trained alone.
 
 # %%
 t0 = time.perf_counter()
 configs = sweep_configs(BUDGETS, TEST_EPISODES)
-ac_cartpole = {arm("CartPole", ACTOR_CRITIC): configs.pop(arm("CartPole", ACTOR_CRITIC))}
-main = run_sweep(configs, range(RUNS), workers=WORKERS, progress=False)
-costly = run_sweep(ac_cartpole, range(AC_CARTPOLE_RUNS), workers=WORKERS, progress=False)
-nb.record_runs("seed 004", main)
-nb.record_runs("seed 004 actor-critic CartPole", costly)
-sweep = SweepResult(runs={**main.runs, **costly.runs}, trained=main.trained + costly.trained)
+sweep = run_sweep(configs, range(RUNS), workers=WORKERS, progress=False)
+nb.record_runs("seed 004", sweep)
 sweep_s = time.perf_counter() - t0
 print(f"{len(sweep.runs)} runs, {sweep.trained} trained now, sweeps took {sweep_s:.0f} s")
 episodes = with_env_and_algorithm(sweep.episodes)
@@ -310,7 +306,7 @@ def solved(env: str, algorithm: str) -> str:
 
 
 markdown(
-    f"""Measured at this build's scale ({RUNS} runs per arm, {AC_CARTPOLE_RUNS} for actor-critic on CartPole;
+    f"""Measured at this build's scale ({RUNS} runs per arm;
 the sweeps took {sweep_s:.0f} s). Runs solved: CartPole REINFORCE {solved("CartPole", REINFORCE)}, actor-critic
 {solved("CartPole", ACTOR_CRITIC)}, PPO {solved("CartPole", PPO)}; Acrobot REINFORCE {solved("Acrobot", REINFORCE)},
 actor-critic {solved("Acrobot", ACTOR_CRITIC)}, PPO {solved("Acrobot", PPO)}.
@@ -327,6 +323,6 @@ actor-critic {solved("Acrobot", ACTOR_CRITIC)}, PPO {solved("Acrobot", PPO)}.
 
 # %% [markdown]
 # Our PPO differs from seed 004's (list above), so an Acrobot result is about this PPO at seed 004's
-# settings, not about PPO in general. With only `AC_CARTPOLE_RUNS` actor-critic CartPole runs (stated above),
-# orderings involving them need a large difference to be decided; an "inconclusive" there says the runs do
+# settings, not about PPO in general. With `RUNS` runs per arm, orderings need a difference of about one
+# across-run standard deviation to be decided (reference statistics.md); an "inconclusive" says the runs do
 # not settle it.
