@@ -15,9 +15,7 @@ from pglab.analysis.classic_control_004 import (
     REINFORCE,
     SEED_004_BUDGETS,
     episodes_to_threshold,
-    median_or_never,
     reward_threshold,
-    run_spread,
     seed_004_configs,
 )
 
@@ -44,19 +42,8 @@ def test_first_episode_of_the_moving_average_reaching_the_threshold():
     assert out.loc[("a", 0), "episode"] == 3 and out.loc[("a", 0), "wall_s"] == 1.5
     assert not out.loc[("a", 1), "reached"] and np.isnan(out.loc[("a", 1), "episode"])
     assert out.loc[("b", 0), "episode"] == 2 and out.loc[("b", 0), "episodes"] == 2
-    assert median_or_never(out["episode"]) == 3.0  # (2, 3, never)
-    assert median_or_never(pd.Series([np.nan, np.nan, 4.0])) == np.inf
     with pytest.raises(ValueError, match="window must be an int >= 1, got 0"):
         episodes_to_threshold(table, 10.0, window=0)
-
-
-def test_run_spread_is_the_across_run_sd_of_the_moving_average():
-    table = _table(
-        {("a", 0): [0, 2, 4, 6], ("a", 1): [2, 4, 6, 8], ("b", 0): [1, 1, 1, 1], ("b", 1): [1, 1, 1, 1]}
-    )
-    spread = run_spread(table, window=2)
-    # the two runs of "a" differ by 2 at every episode, so their moving averages differ by 2: SD (ddof 0) = 1
-    assert spread["a"] == pytest.approx(1.0) and spread["b"] == 0.0
 
 
 @pytest.mark.parametrize("env_name", ["CartPole", "Acrobot", "LunarLander"])
@@ -80,3 +67,23 @@ def test_sweep_labels_split_back_into_env_and_algorithm():
     ]
     with pytest.raises(ValueError, match=re.escape("must read '<env> | <algorithm>', got 'PPO'")):
         with_env_and_algorithm(pd.DataFrame({"variant": ["PPO"]}))
+
+
+def test_censored_times_count_a_failure_at_its_budget():
+    from pglab.analysis.classic_control_004 import censored_times
+
+    episodes = _table({("a", 0): [10, 20, 30, 40], ("a", 1): [1, 1, 1, 1]})
+    learned = episodes_to_threshold(episodes, threshold=25, window=2)
+    out = censored_times(learned, episodes).set_index("seed")
+    # seed 0: 2-episode means 15, 25, 35 -> reached at episode 3, wall 1.5 s; seed 1 never: budget 4, 2.0 s
+    assert out.loc[0, "episode_or_budget"] == 3 and out.loc[0, "wall_or_budget"] == 1.5
+    assert out.loc[1, "episode_or_budget"] == 4 and out.loc[1, "wall_or_budget"] == 2.0
+
+
+def test_deviation_from_mean_curve_per_run():
+    from pglab.analysis.classic_control_004 import deviation_from_mean_curve
+
+    episodes = _table({("a", 0): [0, 0, 0], ("a", 1): [4, 4, 4], ("b", 0): [5, 5, 5], ("b", 1): [5, 5, 5]})
+    out = deviation_from_mean_curve(episodes, window=2)
+    # a: mean curve 2, each run 2 away; b: identical runs, no deviation
+    assert out.loc[("a", 0)] == 2.0 and out.loc[("a", 1)] == 2.0 and out.loc[("b", 0)] == 0.0
