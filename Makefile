@@ -26,7 +26,7 @@ test-fast: setup
 	$(PY) -m pytest -m "not slow and not notebook"
 
 report: setup
-	$(PY) -m pglab.report --scale $(SCALE)
+	$(VENV)/bin/pglab report --scale $(SCALE)
 
 sync: setup
 	$(VENV)/bin/jupytext --update --to ipynb $(NOTEBOOKS)

@@ -627,21 +627,21 @@ def _readme(runs: list[NotebookRun], site: dict[str, Any], figure_src: dict[str,
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="pglab report", description=__doc__.splitlines()[0])
+    """``python -m pglab.report ...`` is ``pglab report ...``; ``--execute-one`` is the per-notebook subprocess
+    that :func:`build` starts (not for users)."""
+    argv = sys.argv[1:] if argv is None else argv
+    if "--execute-one" not in argv:
+        from pglab.cli import main as cli_main
+
+        return cli_main(["report", *argv])
+    parser = argparse.ArgumentParser(prog="pglab report --execute-one")
     parser.add_argument("--scale", default=os.environ.get("PGLAB_SCALE", "default"))
-    parser.add_argument("--only", nargs="*", help="notebook names (file stems) to build")
-    parser.add_argument("--force", action="store_true", help="execute even if nothing changed")
-    parser.add_argument("--cell-timeout", type=int, default=1800, help="seconds per cell")
-    parser.add_argument("--notebook-timeout", type=int, default=3600, help="seconds per notebook")
-    parser.add_argument("--execute-one", type=Path, help=argparse.SUPPRESS)
-    parser.add_argument("--output", type=Path, help=argparse.SUPPRESS)
+    parser.add_argument("--cell-timeout", type=int, default=1800)
+    parser.add_argument("--execute-one", type=Path, required=True)
+    parser.add_argument("--output", type=Path)
     args = parser.parse_args(argv)
-    scale = validate_scale(args.scale)
-    if args.execute_one:
-        execute_notebook(args.execute_one, scale, args.output, args.cell_timeout)
-        return 0
-    failed = build(scale, args.only, args.force, args.cell_timeout, args.notebook_timeout)
-    return 1 if failed else 0
+    execute_notebook(args.execute_one, validate_scale(args.scale), args.output, args.cell_timeout)
+    return 0
 
 
 if __name__ == "__main__":
