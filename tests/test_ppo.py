@@ -428,6 +428,7 @@ def test_runs_with_an_unbounded_action_space():
         ("clip_range", float("nan"), ValueError),
         ("n_steps", 0, ValueError),
         ("batch_size", 1, ValueError),  # advantage normalisation needs 2 samples
+        ("batch_size", 129, ValueError),  # larger than one rollout (n_steps 128 x 1 env)
         ("n_epochs", 2.5, TypeError),
         ("total_timesteps", True, TypeError),
         ("hidden_sizes", (64, 0), ValueError),

@@ -102,6 +102,11 @@ class PPOConfig:
         check_widths(owner, "hidden_sizes", self.hidden_sizes, allow_empty=True)
         if self.normalize_advantage and self.n_steps * self.n_envs < 2:
             raise ValueError(f"{owner}: n_steps * n_envs must be >= 2 to normalise advantages, got 1")
+        if self.batch_size > self.n_steps * self.n_envs:
+            raise ValueError(
+                f"{owner}.batch_size must be <= n_steps * n_envs = {self.n_steps * self.n_envs} (one rollout),"
+                f" got {self.batch_size}"
+            )
         check_env_spaces(owner, self.env_id, self.env_kwargs, discrete_actions=True, unbounded_actions=True)
 
     def run(self, seed: int, progress: bool = False) -> RunResult:
