@@ -33,6 +33,7 @@ import torch.nn.functional as F
 from gymnasium.utils import seeding
 from tqdm.auto import tqdm
 
+from pglab.algos.common.env import check_env_spaces
 from pglab.algos.common.episodic import env_action, make_policy, obs_dim, run_generators
 from pglab.algos.common.evaluation import run_tests
 from pglab.envs.classic_batched import BatchedAcrobot, BatchedCartPole
@@ -75,10 +76,7 @@ class ActorCriticConfig:
 
     def __post_init__(self) -> None:
         name = type(self).__name__
-        if not isinstance(self.env_id, str) or not self.env_id:
-            raise TypeError(f"{name}.env_id must be a non-empty str, got {self.env_id!r}")
-        if self.env_id not in gym.registry:
-            raise ValueError(f"{name}.env_id must be a registered gymnasium env id, got {self.env_id!r}")
+        check_env_spaces(name, self.env_id, discrete_actions=True, unbounded_actions=True)
         check_int(name, "episodes", self.episodes, low=1)
         check_widths(name, "hidden_sizes", self.hidden_sizes)
         check_widths(name, "value_hidden_sizes", self.value_hidden_sizes)
