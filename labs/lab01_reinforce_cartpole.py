@@ -80,6 +80,7 @@ from pglab.plots import bar_chart, learning_curve, line_plot
 from pglab.stats import Ordering, all_of, runs_of
 from pglab.sweep import run_sweep
 
+# %%
 torch.set_num_threads(1)
 NOTEBOOK = "lab01_reinforce_cartpole"
 out = figure_dir(NOTEBOOK)
@@ -165,6 +166,7 @@ line_plot(
     ylabel="P(|a| > 1)",
     points=[(m, sampled[m], "sampled" if m == 0 else "") for m in check_mus],
 )
+# %%
 claims.check(
     "clip_probability",
     source="reference lab_setups §1.2 (derived)",
@@ -507,6 +509,7 @@ claims.check(
     | {f"mean v run {k}": round(v, 1) for k, v in mean_v.items()},
     holds=all(5 < b < 30 for b in best_b.values()),
 )
+# %%
 claims.check(
     "large_B_increases_variance",
     min_scale="default",
@@ -633,6 +636,7 @@ for c in scales:
                 "mean |action|": episodes["mean_abs_action"].mean(),
             }
         )
+# %%
 gain = pd.DataFrame(gain_rows)
 line_plot(
     gain,
@@ -849,6 +853,7 @@ claims.reproduction(
     },
     figure="task4_ppo_vs_reinforce",
 )
+# %%
 claims.reproduction(
     "ppo_fewer_samples",
     source="seed 002 Fig. 2-3 (actor-critic methods need far fewer episodes); threshold: the env's reward_threshold",

@@ -84,7 +84,7 @@ nb = start_notebook("continuous_control_003")
 out, claims = nb.out, nb.claims
 notebook_start = time.perf_counter()
 
-
+# %%
 def recent(n: int) -> pd.DataFrame:
     """The last ``n`` claims checked, for display right after the measurement they use."""
     return claims.frame().tail(n)[["id", "measured", "verdict"]]

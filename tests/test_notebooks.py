@@ -33,6 +33,21 @@ def test_pair_is_in_sync_and_output_free(source):
     assert len(parameters) == 1, f"{source.name} needs exactly one cell tagged 'parameters'"
 
 
+MAX_CELL_LINES = 40  # DESIGN.md: cells are short; logic lives in the library
+
+
+@pytest.mark.parametrize("source", NOTEBOOKS, ids=lambda p: p.stem)
+def test_code_cells_are_short(source):
+    """No code cell over 40 lines (long logic belongs in the notebook's pglab.analysis module)."""
+    cells = jupytext.read(source).cells
+    long = [
+        (i, len(c.source.splitlines()))
+        for i, c in enumerate(cells)
+        if c.cell_type == "code" and len(c.source.splitlines()) > MAX_CELL_LINES
+    ]
+    assert not long, f"{source.name}: code cells (index, lines) over {MAX_CELL_LINES} lines: {long}"
+
+
 @pytest.mark.notebook
 @pytest.mark.parametrize("source", NOTEBOOKS, ids=lambda p: p.stem)
 def test_notebook_runs_at_smoke_scale(source):
