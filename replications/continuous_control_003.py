@@ -447,16 +447,14 @@ claims.check(
     source="SB3 DDPG (reference §1.6); rl-zoo Pendulum-v1 table (margin)",
     min_scale="default",
     statement="pglab's DDPG learns Pendulum-v1 like Stable-Baselines3's DDPG at identical hyperparameters",
-    expected=match.rule,
+    expected="the whole 95% CI of the difference inside the margin (an interval that cannot show it: fails)",
     measured={
         "pglab": float(runs_of(match_final, "DDPG").mean()),
         "sb3": float(runs_of(match_final, "SB3 DDPG").mean()),
         "diff": match.estimate,
-        "diff CI": match.interval,
         "interval verdict": match.verdict,
     },
-    holds={"reproduced": True, "not reproduced": False}.get(match.verdict),  # inconclusive: not checked
-    n=match.n,
+    decision=match,
     figure="pendulum_off_policy",
 )
 steps = censored_steps(reach, budget=float(reach["budget"].max()))
@@ -710,8 +708,9 @@ markdown(
     " −152, SAC −157; TRPO −175 at 100k with gSDE). Off-policy value gradients learn in fewer env steps than"
     f" TRPO: {verdict('off_policy_sample_efficient')}; NAF faster than DDPG: {verdict('naf_vs_ddpg')}."
     f" pglab's DDPG against SB3's (±{MATCH.margin:g}): final {match_claim.measured['pglab']:.1f} vs"
-    f" {match_claim.measured['sb3']:.1f}, difference CI {match_claim.measured['diff CI']}, interval verdict"
-    f" *{match_claim.measured['interval verdict']}* (the unit test that replays SB3's update is the strong"
+    f" {match_claim.measured['sb3']:.1f}, difference CI {match_claim.interval}, interval verdict"
+    f" *{match_claim.measured['interval verdict']}*, so the check *{match_claim.verdict}* (an equivalence"
+    " that the runs cannot show is not established; the unit test that replays SB3's update is the strong"
     f" check). Q-Prop against TRPO (paired by seed): {verdict('qprop_beats_trpo')}. The learned critic's"
     f" Taylor term correlates with the GAE advantages at {corr_claim.measured['mean corr(A-hat, A-bar)']}"
     f" on average over runs, against 0 for a shuffled critic: {verdict('qprop_variance_in_runs')}. Until the"
