@@ -68,12 +68,16 @@ CONSTANT = ["B=20", "B=50", "B=80"]
 # of the per-seed differences). "Solved" is the env's `reward_threshold` 475 (`pglab/ContinuousCartPole-v0`
 # registers CartPole-v1's). Seed 002 gives no ± for its curves, so no claim here is an equivalence. The
 # claim `rises_with_B` is the one rule for "a larger constant baseline learns better"; lab01's `larger_B_better`
-# cites it. The plateau is decided on the per-seed gains (B=50 − B=20 and B=80 − B=50 of the final return).
+# cites it. The plateau is decided on the per-seed gains (B=50 − B=20 and B=80 − B=50 of the final return):
+# the second smaller than the first, and not negative (a curve that falls after B = 50 has no plateau near 80).
+# A first draft of this rule lacked the second part and so passed on this build's decline; it was corrected
+# after that result was seen, in the direction that makes the claim harder to reproduce.
 # Nothing is tuned: every hyperparameter is the lab's starter's.
 
 # %%
 PAIRED = Ordering(paired=True)
 UNSOLVED = Threshold(475.0, "the env's reward_threshold (CartPole-v1's 475)", above=False)
+NO_DECLINE = Threshold(0.0, "a plateau does not fall: the per-seed gain B=50→80 is at least 0", above=True)
 on_final = partial(ClaimSpec, quantity="final return", figure="fig1_average_reward")
 FIG1_CLAIMS = [
     on_final(
@@ -106,8 +110,9 @@ FIG1_CLAIMS = [
     on_final(
         "plateau_near_80",
         "seed 002 Fig. 1, text",
-        "the improvement saturates near B = 80: the gain from 50 to 80 is smaller than from 20 to 50",
-        parts=(Comparison(PAIRED, "gain 20→50", "gain 50→80"),),
+        "the improvement saturates, reaching a plateau near B = 80: the gain from 50 to 80 is smaller than from"
+        " 20 to 50, and B = 80 does not fall below B = 50",
+        parts=(Comparison(PAIRED, "gain 20→50", "gain 50→80"), Comparison(NO_DECLINE, "gain 50→80")),
     ),
 ]
 
@@ -289,7 +294,7 @@ final returns (mean over the last 10% of training) are {final_text}; mean test r
   {said("test_ordering")}.
 - Reward rises with B: {said("rises_with_B")}; per-seed final-return gains
   B=20→50 {gains.xs("gain 20→50").mean():.1f} and B=50→80 {gains.xs("gain 50→80").mean():.1f} on average,
-  so the plateau near 80 (the second gain smaller than the first) is {said("plateau_near_80")}.
+  so the plateau near 80 (the second gain smaller than the first, and not negative) is {said("plateau_near_80")}.
 - No variant solves the task: {said("not_solved")}.
 
 The sweep of {len(sweep.runs)} runs took {sweep_wall:.0f} s here ({sweep.trained} trained now, the rest read
