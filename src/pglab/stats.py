@@ -77,22 +77,9 @@ def confidence_interval(
     if all(np.ptp(s) == 0 for s in samples):
         value = float(statistic(*samples, axis=-1))
         return value, value
-    with warnings.catch_warnings():
-        warnings.simplefilter(
-            "ignore"
-        )  # BCa warns on near-degenerate data; it falls back to NaN, handled below
-        result = scipy_stats.bootstrap(
-            samples,
-            statistic,
-            paired=paired,
-            vectorized=True,
-            confidence_level=CONFIDENCE,
-            n_resamples=N_RESAMPLES,
-            method="BCa",
-            rng=np.random.default_rng(BOOTSTRAP_SEED),
-        )
-        low, high = result.confidence_interval
-        if not (math.isfinite(low) and math.isfinite(high)):
+    for method in ("BCa", "percentile"):  # BCa is undefined on near-degenerate data (NaN): fall back
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # BCa's warning on such data; the NaN is handled here
             result = scipy_stats.bootstrap(
                 samples,
                 statistic,
@@ -100,10 +87,12 @@ def confidence_interval(
                 vectorized=True,
                 confidence_level=CONFIDENCE,
                 n_resamples=N_RESAMPLES,
-                method="percentile",
+                method=method,
                 rng=np.random.default_rng(BOOTSTRAP_SEED),
             )
-            low, high = result.confidence_interval
+        low, high = result.confidence_interval
+        if math.isfinite(low) and math.isfinite(high):
+            break
     return float(low), float(high)
 
 
