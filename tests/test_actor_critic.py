@@ -171,7 +171,11 @@ def test_actor_critic_learns_cartpole_v1():
         ),
         ({"discount_updates": "yes"}, TypeError, r"ActorCriticConfig\.discount_updates must be a bool"),
         ({"env_id": "Nope-v0"}, ValueError, r"ActorCriticConfig\.env_id must be a registered"),
-        ({"env_id": "Blackjack-v1"}, ValueError, r"ActorCriticConfig\.env_id='Blackjack-v1': the observation space"),
+        (
+            {"env_id": "Blackjack-v1"},
+            ValueError,
+            r"ActorCriticConfig\.env_id='Blackjack-v1': the observation space",
+        ),
         ({"init": "he"}, ValueError, r"ActorCriticConfig\.init must be one of"),
     ],
 )
