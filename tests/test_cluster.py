@@ -9,9 +9,6 @@ from __future__ import annotations
 import os
 import re
 import signal
-import subprocess
-import sys
-import textwrap
 import threading
 import time
 from collections import Counter
@@ -20,7 +17,7 @@ from pathlib import Path
 import pytest
 from dask_jobqueue import SLURMCluster
 from distributed import Client, LocalCluster
-from toy_configs import AnnouncingConfig, CountingConfig, calls
+from toy_configs import AnnouncingConfig, CountingConfig, calls, start_slow_sweep
 
 from pglab.algos.reinforce import ReinforceConfig
 from pglab.store import ResultStore
@@ -193,31 +190,7 @@ def test_the_readme_slurm_example_generates_the_job_script_it_promises():
 def test_ctrl_c_stops_a_local_cluster_sweep_without_worker_tracebacks(tmp_path):
     """SIGINT to the process group (a terminal's Ctrl-C) once tasks run: the sweep stops, keeps its runs."""
     store_root = tmp_path / "store"
-    script = textwrap.dedent(f"""
-        import sys
-        sys.path.insert(0, {str(Path(__file__).parent)!r})
-        from toy_configs import CountingConfig
-        from pglab.store import ResultStore
-        from pglab.sweep import run_sweep
-        if __name__ == "__main__":
-            try:
-                run_sweep({{"slow": CountingConfig(log={str(tmp_path / "log")!r}, sleep_s=0.5)}}, list(range(40)),
-                          store=ResultStore({str(store_root)!r}), scheduler="local:2", progress=False)
-            except KeyboardInterrupt:
-                sys.exit(130)
-    """)
-    (tmp_path / "sweep.py").write_text(script)
-    proc = subprocess.Popen(
-        [sys.executable, str(tmp_path / "sweep.py")],
-        start_new_session=True,
-        stderr=subprocess.PIPE,
-        text=True,
-    )
-    deadline = time.monotonic() + 120
-    while len(list(store_root.glob("*Config/*.json.gz"))) < 2:
-        assert proc.poll() is None, f"the sweep ended before it could be interrupted: {proc.stderr.read()}"
-        assert time.monotonic() < deadline, "the sweep stored nothing within 120 s"
-        time.sleep(0.05)
+    proc = start_slow_sweep(tmp_path, store_root, tmp_path / "log", 'scheduler="local:2"', timeout_s=120)
     sent = time.monotonic()
     os.killpg(proc.pid, signal.SIGINT)
     try:

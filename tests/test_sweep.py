@@ -12,7 +12,7 @@ import time
 from pathlib import Path
 
 import pytest
-from toy_configs import BatchedCountingConfig, CountingConfig, FailingConfig, calls
+from toy_configs import BatchedCountingConfig, CountingConfig, FailingConfig, calls, start_slow_sweep
 
 from pglab.algos.reinforce import seed_002_variants
 from pglab.provenance import code_hash
@@ -246,31 +246,7 @@ def test_sigint_stops_a_pool_sweep_cleanly_and_keeps_finished_runs(tmp_path, sen
     """SIGINT mid-sweep: stop within ~2 s, no traceback from any worker, say what was kept, rerun the rest."""
     store_root, log = tmp_path / "store", tmp_path / "log"
     code_hash.cache_clear()  # hash the library as the subprocess will see it
-    script = textwrap.dedent(f"""
-        import sys
-        sys.path.insert(0, {str(Path(__file__).parent)!r})
-        from toy_configs import CountingConfig
-        from pglab.store import ResultStore
-        from pglab.sweep import run_sweep
-        if __name__ == "__main__":
-            try:
-                run_sweep({{"slow": CountingConfig(log={str(log)!r}, sleep_s=0.5)}}, list(range(40)),
-                          store=ResultStore({str(store_root)!r}), workers=2, progress=False)
-            except KeyboardInterrupt:
-                sys.exit(130)
-    """)
-    (tmp_path / "sweep.py").write_text(script)
-    proc = subprocess.Popen(
-        [sys.executable, str(tmp_path / "sweep.py")],
-        start_new_session=True,
-        stderr=subprocess.PIPE,
-        text=True,
-    )
-    deadline = time.monotonic() + 90
-    while len(list(store_root.glob("*Config/*.json.gz"))) < 2:
-        assert proc.poll() is None, f"the sweep ended before it could be interrupted: {proc.stderr.read()}"
-        assert time.monotonic() < deadline, "the sweep stored nothing within 90 s"
-        time.sleep(0.05)
+    proc = start_slow_sweep(tmp_path, store_root, log, "workers=2", timeout_s=90)
     workers = _pool_workers(proc.pid)
     sent = time.monotonic()
     send(proc.pid, signal.SIGINT)

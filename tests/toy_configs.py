@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import os
+import subprocess
+import sys
+import textwrap
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -72,3 +75,33 @@ class FailingConfig(CountingConfig):
 def calls(log: str | Path) -> list[str]:
     path = Path(log)
     return path.read_text().split("\n")[:-1] if path.exists() else []
+
+
+def start_slow_sweep(
+    folder: Path, store_root: Path, log: Path, backend: str, timeout_s: float
+) -> subprocess.Popen:
+    """Start, in its own session, a script that sweeps 40 half-second ``CountingConfig`` runs with ``backend``
+    (e.g. ``"workers=2"`` or ``'scheduler="local:2"'``; Ctrl-C exits 130), and return once it has stored two."""
+    script = textwrap.dedent(f"""
+        import sys
+        sys.path.insert(0, {str(Path(__file__).parent)!r})
+        from toy_configs import CountingConfig
+        from pglab.store import ResultStore
+        from pglab.sweep import run_sweep
+        if __name__ == "__main__":
+            try:
+                run_sweep({{"slow": CountingConfig(log={str(log)!r}, sleep_s=0.5)}}, list(range(40)),
+                          store=ResultStore({str(store_root)!r}), {backend}, progress=False)
+            except KeyboardInterrupt:
+                sys.exit(130)
+    """)
+    (folder / "sweep.py").write_text(script)
+    proc = subprocess.Popen(
+        [sys.executable, str(folder / "sweep.py")], start_new_session=True, stderr=subprocess.PIPE, text=True
+    )
+    deadline = time.monotonic() + timeout_s
+    while len(list(store_root.glob("*Config/*.json.gz"))) < 2:
+        assert proc.poll() is None, f"the sweep ended before it could be interrupted: {proc.stderr.read()}"
+        assert time.monotonic() < deadline, f"the sweep stored nothing within {timeout_s:g} s"
+        time.sleep(0.05)
+    return proc
