@@ -396,10 +396,8 @@ claims.check(
     statement="pglab's PPO learns like SB3's: final training return (mean of the last 10% of episodes; not at "
     "the 500 cap, unlike the test returns) equivalent within the margin",
     expected="holds if the 95% CI of the difference lies inside the margin (inconclusive counts as fails)",
-    rule=matches.rule,
-    measured={"difference": matches.estimate, "interval": list(matches.interval or [])},
-    n=matches.n,
-    holds=matches.verdict == "reproduced",
+    measured={"difference": matches.estimate},
+    decision=matches,
     min_scale="default",
     figure="pglab_vs_sb3_ppo",
 )
