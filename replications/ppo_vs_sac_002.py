@@ -39,8 +39,8 @@ RF_RUNS = scaled(smoke=2, default=30, paper=30)  # REINFORCE runs per variant, a
 RF_EPISODES = scaled(smoke=30, default=2_000, paper=50_000)  # episodes per run, as robot_learning_002
 PPO_RUNS = scaled(smoke=1, default=10, paper=30)  # runs of SB3 PPO and of pglab's PPO (seed 002: 30)
 PPO_STEPS = scaled(smoke=2_048, default=50_000, paper=50_000)  # env steps per PPO run (seed 001: 50,000)
-SAC_RUNS = scaled(smoke=1, default=3, paper=30)  # SB3 SAC runs (seed 002: 30; ~200 s each here)
-SAC_STEPS = scaled(smoke=300, default=10_000, paper=50_000)  # env steps per SAC run (reduced at default)
+SAC_RUNS = scaled(smoke=1, default=3, paper=30)  # SB3 SAC runs (seed 001: >= 3, seed 002: 30)
+SAC_STEPS = scaled(smoke=300, default=50_000, paper=50_000)  # env steps per SAC run (seed 001: 50,000)
 TEST_EPISODES = scaled(smoke=5, default=100, paper=100)  # deterministic test episodes per PPO/SAC run
 WINDOW = scaled(smoke=5, default=20, paper=50)  # sliding window of the best average reward (Fig. 3)
 CURVE_WINDOW = scaled(smoke=5, default=20, paper=50)  # moving average of the reward histories (seed 001: 50)
@@ -140,8 +140,9 @@ claims_table(SEED_002_CLAIMS + SEED_001_CLAIMS)
 # ## Runs
 # SAC is by far the most expensive: one gradient step on a 512-sample minibatch of two 256-256 critics and an
 # actor after every env step (its measured cost per step is in the summary below), so the default scale
-# trains `SAC_RUNS` SAC runs of `SAC_STEPS` steps only: its claims state that n, and the interval decides
-# (with 3 runs most SAC orderings will be inconclusive). Its 50,000-step test return is checked at paper scale.
+# trains seed 001's own protocol only, `SAC_RUNS` runs of `SAC_STEPS` steps, not seed 002's 30 runs (paper
+# scale, or a cluster: see the README). The claims state that n, and the interval decides (with 3 runs most
+# SAC orderings will be inconclusive).
 
 # %%
 t0 = time.perf_counter()

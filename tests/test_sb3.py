@@ -7,10 +7,10 @@ import inspect
 import gymnasium as gym
 import numpy as np
 import pytest
-from stable_baselines3 import PPO, SAC
+from stable_baselines3 import A2C, PPO, SAC
 from stable_baselines3.common.monitor import Monitor
 
-from pglab.algos.sb3 import SB3PPOConfig, SB3SACConfig
+from pglab.algos.sb3 import SB3A2CConfig, SB3PPOConfig, SB3SACConfig
 
 SMALL_PPO = dict(n_steps=64, batch_size=32, total_timesteps=256, test_episodes=3)
 SMALL_SAC = dict(learning_starts=100, batch_size=32, buffer_size=1_000, total_timesteps=160, test_episodes=2)
@@ -18,6 +18,7 @@ SMALL = [
     pytest.param(SB3PPOConfig, {**SMALL_PPO, "env_id": "CartPole-v1"}, id="ppo-cartpole"),
     pytest.param(SB3PPOConfig, SMALL_PPO, id="ppo-continuous-cartpole"),
     pytest.param(SB3SACConfig, SMALL_SAC, id="sac-continuous-cartpole"),
+    pytest.param(SB3A2CConfig, dict(total_timesteps=300, test_episodes=2), id="a2c-cartpole"),
 ]
 EPISODE_COLUMNS = ["episode", "env_steps", "return", "length"]
 
@@ -65,19 +66,36 @@ TABLE_1 = {  # seed 002, Table 1
         gradient_steps=1,
         target_update_interval=1,
     ),
+    # A2C: SB3's defaults except the entropy bonus, A3C's (Mnih et al. 2016), not a seed 002 row
+    SB3A2CConfig: dict(
+        learning_rate=7e-4,
+        n_steps=5,
+        gamma=0.99,
+        gae_lambda=1.0,
+        ent_coef=0.01,
+        vf_coef=0.5,
+        max_grad_norm=0.5,
+        rms_prop_eps=1e-5,
+    ),
 }
+DIFFERS_FROM_SB3 = {PPO: set(), SAC: {"batch_size", "gamma"}, A2C: {"ent_coef"}}
 
 
-@pytest.mark.parametrize("config_class, algorithm", [(SB3PPOConfig, PPO), (SB3SACConfig, SAC)])
+@pytest.mark.parametrize(
+    "config_class, algorithm", [(SB3PPOConfig, PPO), (SB3SACConfig, SAC), (SB3A2CConfig, A2C)]
+)
 def test_defaults_are_table_1_and_reach_sb3(config_class, algorithm):
     cfg = config_class()
     assert cfg.sb3_kwargs() == TABLE_1[config_class]
     sb3_defaults = {k: p.default for k, p in inspect.signature(algorithm.__init__).parameters.items()}
     differs = {k for k, v in cfg.sb3_kwargs().items() if sb3_defaults[k] != v}
-    assert differs == (set() if algorithm is PPO else {"batch_size", "gamma"})  # as seed 002 says
+    assert differs == DIFFERS_FROM_SB3[algorithm]  # as seed 002 says for PPO and SAC
     model = cfg.algorithm("MlpPolicy", gym.make(cfg.env_id), device="cpu", **cfg.sb3_kwargs())
     for name, value in cfg.sb3_kwargs().items():
-        got = getattr(model, name)
+        if name == "rms_prop_eps":  # A2C hands it to its RMSprop instead of keeping it
+            got = model.policy.optimizer.defaults["eps"]
+        else:
+            got = getattr(model, name)
         got = got.frequency if name == "train_freq" else got  # SB3 stores TrainFreq(1, "step")
         assert got == value, name
 
@@ -103,6 +121,8 @@ def test_unbounded_action_space_is_refused_with_the_reason(config_class):
         (SB3SACConfig, "learning_rate", 0, ValueError),
         (SB3SACConfig, "gradient_steps", 0, ValueError),
         (SB3SACConfig, "env_id", "CartPole-v1", ValueError),  # SAC needs a Box action space
+        (SB3A2CConfig, "n_steps", 0, ValueError),
+        (SB3A2CConfig, "rms_prop_eps", 0.0, ValueError),
     ],
 )
 def test_config_validation(config_class, field, value, error):

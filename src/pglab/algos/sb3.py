@@ -1,6 +1,7 @@
-"""Stable-Baselines3 PPO and SAC as pglab experiments (seed 002 Table 1, Figs. 2-3; seed 001 Figs. 6-7).
+"""Stable-Baselines3 PPO, SAC and A2C as pglab experiments (seed 002 Table 1, Figs. 2-3; seed 001 Figs. 6-7;
+A2C is the synchronous reference of seed 003's A3C, ``pglab.algos.a3c``).
 
-Each config trains SB3's ``PPO``/``SAC`` with ``"MlpPolicy"`` on one env, logs every training episode through a
+Each config trains SB3's ``PPO``/``SAC``/``A2C`` with ``"MlpPolicy"`` on one env, logs every training episode through a
 callback into pglab's tidy episode table (``pglab.results.episodes_frame``), then tests the deterministic policy
 (``model.predict(obs, deterministic=True)``) with :func:`pglab.algos.common.evaluation.run_tests`, the protocol of
 pglab's own algorithms (test episode ``k`` starts from ``reset(seed=eval_seed(seed, k))``). Hyperparameters not
@@ -15,7 +16,7 @@ from typing import ClassVar
 
 import numpy as np
 from gymnasium import spaces
-from stable_baselines3 import PPO, SAC
+from stable_baselines3 import A2C, PPO, SAC
 from stable_baselines3.common.base_class import BaseAlgorithm
 
 from pglab.algos.common.env import check_env_spaces, make_env
@@ -171,3 +172,44 @@ class SB3SACConfig(_SB3Experiment):
                 f"{type(self).__name__}: SAC needs a continuous (Box) action space, but env {self.env_id!r} "
                 f"has {space}"
             )
+
+
+@dataclass(frozen=True)
+class SB3A2CConfig(_SB3Experiment):
+    """SB3 ``A2C("MlpPolicy")`` on one env: the synchronous counterpart of ``pglab.algos.a3c.A3CConfig``.
+
+    Defaults are SB3's (RMSprop, α 0.99, 64-64 tanh nets), except ``ent_coef``, set to A3C's entropy bonus
+    (Mnih et al. 2016: 0.01; SB3's default is 0), so that the two differ only in being (a)synchronous.
+    """
+
+    algorithm: ClassVar[type[BaseAlgorithm]] = A2C
+    env_id: str = "CartPole-v1"
+    """Gymnasium id (the A3C claims of seed 003 are measured on CartPole-v1)."""
+    learning_rate: float = 7e-4
+    """RMSprop step size (SB3 default; A3CConfig's default)."""
+    n_steps: int = 5
+    """Env steps per update (SB3 default; A3C's n_steps per worker)."""
+    gamma: float = 0.99
+    """Discount factor (SB3 default)."""
+    gae_lambda: float = 1.0
+    """GAE λ; 1 gives A3C's n-step returns (SB3 default)."""
+    ent_coef: float = 0.01
+    """Entropy bonus (A3C's, Mnih et al. 2016; SB3's default is 0)."""
+    vf_coef: float = 0.5
+    """Weight of the value loss (SB3 default)."""
+    max_grad_norm: float = 0.5
+    """Gradient norm clip (SB3 default)."""
+    rms_prop_eps: float = 1e-5
+    """RMSprop epsilon (SB3 default)."""
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        owner = type(self).__name__
+        check_real(owner, "learning_rate", self.learning_rate, 0.0, low_open=True)
+        check_int(owner, "n_steps", self.n_steps, 1)
+        check_real(owner, "gamma", self.gamma, 0.0, 1.0)
+        check_real(owner, "gae_lambda", self.gae_lambda, 0.0, 1.0)
+        check_real(owner, "ent_coef", self.ent_coef, 0.0)
+        check_real(owner, "vf_coef", self.vf_coef, 0.0)
+        check_real(owner, "max_grad_norm", self.max_grad_norm, 0.0, low_open=True)
+        check_real(owner, "rms_prop_eps", self.rms_prop_eps, 0.0, low_open=True)
