@@ -441,32 +441,35 @@ print(
     {k: round(v, 1) for k, v in mean_v.items()},
 )
 
-# %% [markdown]
-# **Answer to Q1.2 (why a baseline helps).** At the untrained policy a constant B of 10–20 cuts the variance of
-# the per-episode gradient by a factor of about 1.5–3 (table above), without changing its mean (but see below),
-# so each update points more reliably uphill and the same learning rate makes steadier progress (Task 1: every
-# baseline variant beats no baseline). The intuition: with +1 rewards every v_t is positive, so *without* a
-# baseline every action taken gets reinforced and only the *amount* differs; with v_t − B, actions followed by
-# shorter-than-typical survival are pushed down and longer-than-typical ones up.
-#
-# **Answer to Q1.1 (how to choose B).** The variance is a parabola in B with its minimum at
-# B* = tr Cov(ĝ_0, ĝ_1') / tr Var(ĝ_1') (Exercise 3; ĝ_1' = (1/T) Σ ∇ log π), somewhat below
-# the step-averaged return-to-go of the current policy (both lines in the figure). So choose B of the size of
-# a typical v_t *under the current policy*: below 20 at the start here, approaching 50 once the pole is
-# balanced for 500 steps, which means a good constant B goes stale as the policy improves. This is exactly what
-# the learned baseline V(s) does, per state and tracking the policy, and it learns best in Task 1.
-# Standardized returns are a third kind: the episode's own mean of v_t acts as a per-episode baseline and the
-# division by the episode's std rescales every step (an adaptive step size); in Task 1 they help less than
-# a constant B.
-#
-# But then why do B = 50 and B = 80 learn well although they *multiply* the initial gradient variance by
-# 5–20? A likely part of the answer is the 1/T. Since T depends on the actions, the score-function identity gives
-# E[(1/T) Σ_t ∇ log π(a_t|s_t)] = ∇ E[1/T] ≠ 0, so with the lab's per-step mean a constant baseline adds the
-# term −B ∇ E[1/T] to the expected update: a push towards **longer episodes**, an extra survival bonus of
-# strength B. With the plain sum over steps (Sutton & Barto's REINFORCE) the mean is exactly zero. We test this
-# on the same samples: the mean of (1/T) Σ ∇ log π along a direction estimated from the other half of the
-# episodes, as a z-score (≈ N(0, 1) if the mean is 0). (Whether this bonus is what makes large B learn well is
-# a hypothesis; see the Discussion.)
+# %%
+cut = 1 / relative.loc[[10, 20]]  # how many times smaller than at B = 0
+grow = relative.loc[[50, 80]]  # how many times larger than at B = 0
+markdown(
+    "**Answer to Q1.2 (why a baseline helps).** At the untrained policy a constant B of 10–20 cuts the variance "
+    f"of the per-episode gradient by a factor of {cut.min().min():.1f}–{cut.max().max():.1f} (table above), "
+    "without changing its mean (but see below), so each update points more reliably uphill and the same learning "
+    "rate makes steadier progress (Task 1 tests whether baselines beat no baseline). The intuition: with +1 "
+    "rewards every v_t is positive, so *without* a baseline every action taken gets reinforced and only the "
+    "*amount* differs; with v_t − B, actions followed by shorter-than-typical survival are pushed down and "
+    "longer-than-typical ones up.\n\n"
+    "**Answer to Q1.1 (how to choose B).** The variance is a parabola in B with its minimum at "
+    "B* = tr Cov(ĝ_0, ĝ_1') / tr Var(ĝ_1') (Exercise 3; ĝ_1' = (1/T) Σ ∇ log π), here "
+    f"{min(best_b.values()):.1f}–{max(best_b.values()):.1f}, somewhat below the step-averaged return-to-go of the "
+    f"current policy ({min(mean_v.values()):.1f}–{max(mean_v.values()):.1f}; both lines in the figure). So choose B "
+    "of the size of a typical v_t *under the current policy*: small at the start, approaching 1/(1 − γ) = 50 once "
+    "the pole is balanced for 500 steps, which means a good constant B goes stale as the policy improves. This is "
+    "exactly what the learned baseline V(s) does, per state and tracking the policy. Standardized returns are a "
+    "third kind: the episode's own mean of v_t acts as a per-episode baseline and the division by the episode's "
+    "std rescales every step (an adaptive step size).\n\n"
+    "But then why would B = 50 and B = 80 learn well although they *multiply* the initial gradient variance by "
+    f"{grow.min().min():.1f}–{grow.max().max():.1f}? A likely part of the answer is the 1/T. Since T depends on "
+    "the actions, the score-function identity gives E[(1/T) Σ_t ∇ log π(a_t|s_t)] = ∇ E[1/T] ≠ 0, so with the "
+    "lab's per-step mean a constant baseline adds the term −B ∇ E[1/T] to the expected update: a push towards "
+    "**longer episodes**, an extra survival bonus of strength B. With the plain sum over steps (Sutton & Barto's "
+    "REINFORCE) the mean is exactly zero. We test this on the same samples: the mean of (1/T) Σ ∇ log π along a "
+    "direction estimated from the other half of the episodes, as a z-score (≈ N(0, 1) if the mean is 0). "
+    "(Whether this bonus is what makes large B learn well is a hypothesis; see the Discussion.)"
+)
 
 # %%
 bias_z = pd.DataFrame(
@@ -751,7 +754,7 @@ q3.scalars.groupby("variant")[["test_mean_return", "train_wall_s"]].mean().round
 # set needs many logits and many samples before the good actions are tried, and discretising a continuous force
 # throws away its ordering (a 9.9 N push is as "different" from 10 N as −10 N is); (iv) small parameter changes
 # can flip which action is most probable, so the behaviour can change abruptly. Here, with two actions and
-# ±10 N pushes, REINFORCE learns within a few hundred episodes.
+# ±10 N pushes, the curves and test returns above show how far REINFORCE gets in its budget.
 
 # %%
 block = max(DISCRETE_EPISODES // 6, 1)  # 50 of the default 300 episodes
@@ -899,7 +902,8 @@ claims  # noqa: B018  (display the table)
 # because this lab stops after a few thousand episodes, where seed 002's curves still rise.
 #
 # **Where we differ or add.** (1) Budgets: seed 002 used 30 runs × 50,000 episodes (window 500), seed 001 one
-# run of 1,000 episodes; the default scale here is 10 runs × 2,000 episodes (`paper` runs seed 002's protocol).
+# run of 1,000 episodes; this lab runs `N_RUNS` runs × `EPISODES` episodes (their values at this scale are in
+# the numbers below; `paper` runs seed 002's protocol).
 # (2) Seed 002 explains the gain from large B by variance reduction. Our measurement at the untrained policy
 # disagrees: the variance-optimal constant is far below 80, and B = 80 multiplies the gradient variance many
 # times over. With the starter's per-step mean loss, a constant baseline is not neutral (E[(1/T) Σ ∇ log π] ≠ 0,
