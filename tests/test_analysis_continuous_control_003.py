@@ -4,10 +4,24 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pandas as pd
 import pytest
+from scipy import integrate, stats
 
-from pglab.analysis.continuous_control_003 import censored_steps, full_step_share, per_run_mean
+from pglab.analysis.continuous_control_003 import (
+    CosineBandit,
+    censored_steps,
+    critic_bias_study,
+    critic_features,
+    estimator_means,
+    fit_critic,
+    full_step_share,
+    gradient_samples,
+    per_run_mean,
+    per_seed_bias,
+    population_critic,
+)
 
 
 def test_censored_steps_count_failures_at_the_common_budget():
@@ -41,3 +55,106 @@ def test_full_step_share_counts_only_accepted_full_steps():
         }
     )
     assert full_step_share(updates).to_dict() == {"Q-Prop": 0.5, "TRPO": 0.5}
+
+
+def objective_by_quadrature(bandit: CosineBandit, theta: float, sigma: float) -> float:
+    """J(theta) = mean_s E_{a ~ N(theta s, sigma^2)} r(s, a), by adaptive quadrature (no closed form used)."""
+    return float(
+        np.mean(
+            [
+                integrate.quad(
+                    lambda a, s=s: bandit.reward(s, a) * stats.norm.pdf(a, theta * s, sigma),
+                    theta * s - 12 * sigma,
+                    theta * s + 12 * sigma,
+                    epsabs=1e-13,
+                    epsrel=1e-13,
+                )[0]
+                for s in bandit.states
+            ]
+        )
+    )
+
+
+@pytest.mark.parametrize("sigma", [1.0, 0.5, 0.1])
+def test_exact_gradient_is_the_central_difference_of_the_objective(sigma):
+    bandit, h = CosineBandit(), 1e-4
+    up = objective_by_quadrature(bandit, bandit.theta + h, sigma)
+    down = objective_by_quadrature(bandit, bandit.theta - h, sigma)
+    assert bandit.gradient(sigma) == pytest.approx((up - down) / (2 * h), abs=1e-6)
+
+
+def test_fit_critic_matches_lstsq_and_recovers_a_line_through_the_data():
+    rng = np.random.default_rng(0)
+    features, targets = rng.standard_normal((50, 4)), rng.standard_normal(50)
+    np.testing.assert_allclose(
+        fit_critic(features, targets), np.linalg.lstsq(features, targets)[0], atol=1e-12
+    )
+    # hand case: y = 2 - 3x exactly on x = 0, 1, 2
+    line = np.array([[1.0, 0.0], [1.0, 1.0], [1.0, 2.0]])
+    np.testing.assert_allclose(fit_critic(line, np.array([2.0, -1.0, -4.0])), [2.0, -3.0], atol=1e-12)
+
+
+@pytest.mark.parametrize("sigma", [1.0, 0.3])
+def test_compatible_critic_is_unbiased_for_both_critic_estimators(sigma):
+    """Sutton et al. 2000: with Q_w = w d/dtheta log pi fitted on-policy, E[score Q_w] = dJ/dtheta; by hand
+    w* = E[score r] / E[score^2] = dJ/dtheta sigma^2 / E[s^2]."""
+    bandit = CosineBandit()
+    exact = bandit.gradient(sigma)
+    w = population_critic("compatible", bandit, sigma)
+    assert w[0] == pytest.approx(exact * sigma**2 / np.mean(np.square(bandit.states)), rel=1e-10)
+    means = estimator_means("compatible", w, bandit, sigma)
+    assert means["actor-critic"] == pytest.approx(exact, rel=1e-10)
+    assert means["value gradient"] == pytest.approx(exact, rel=1e-10)
+
+
+def test_critic_linear_in_a_gives_slope_times_mean_state_and_is_biased():
+    """For Q_w = w0 + w1 s + w2 s^2 + w3 a: score * Q_w and s dQ_w/da both average to w3 mean(s) (by hand:
+    E[(a - theta s) a | s] = sigma^2), far from dJ/dtheta, whose s^2 weighting the critic cannot express."""
+    bandit, sigma = CosineBandit(), 0.5
+    w = population_critic("linear in a", bandit, sigma)
+    means = estimator_means("linear in a", w, bandit, sigma)
+    assert means["actor-critic"] == pytest.approx(w[3] * np.mean(bandit.states), rel=1e-10)
+    assert means["value gradient"] == pytest.approx(w[3] * np.mean(bandit.states), rel=1e-10)
+    assert abs(means["actor-critic"] / bandit.gradient(sigma) - 1) > 0.5
+
+
+@pytest.mark.parametrize("family", ["linear in a", "quadratic", "compatible"])
+def test_estimator_means_agree_with_monte_carlo(family):
+    bandit, sigma, n = CosineBandit(), 0.5, 400_000
+    rng = np.random.default_rng(1)
+    w = rng.standard_normal(critic_features(family, np.zeros(1), np.zeros(1), bandit, sigma)[0].shape[1])
+    s, a = bandit.sample(n, sigma, rng)
+    samples = gradient_samples(family, w, s, a, bandit, sigma)
+    for name, mean in estimator_means(family, w, bandit, sigma).items():
+        standard_error = samples[name].std() / math.sqrt(n)
+        assert abs(samples[name].mean() - mean) < 4.5 * standard_error, name
+    assert estimator_means(family, w, bandit, sigma)["REINFORCE"] == pytest.approx(
+        bandit.gradient(sigma), rel=1e-10
+    )
+
+
+def test_per_seed_bias_summarises_replications():
+    study = critic_bias_study(CosineBandit(), [0.5], [0, 1], n_fit=200, n_batch=100, replications=3)
+    summary = per_seed_bias(study)
+    assert len(study) == 2 * 3 * 7 and len(summary) == 2 * 7
+    first = study[
+        (study["seed"] == 0) & (study["family"] == "quadratic") & (study["estimator"] == "value gradient")
+    ]
+    row = summary[
+        (summary["seed"] == 0)
+        & (summary["family"] == "quadratic")
+        & (summary["estimator"] == "value gradient")
+    ]
+    assert row["estimate"].item() == pytest.approx(first["estimate"].mean())
+    assert row["spread"].item() == pytest.approx(first["estimate"].std(ddof=1))
+    assert row["relative_bias"].item() == pytest.approx(
+        first["estimate"].mean() / CosineBandit().gradient(0.5) - 1
+    )
+
+
+def test_bad_family_and_sigma_name_the_field():
+    bandit = CosineBandit()
+    with pytest.raises(ValueError, match="family must be one of"):
+        critic_features("cubic", np.zeros(2), np.zeros(2), bandit, 0.5)
+    with pytest.raises(ValueError, match="sigma must be in"):
+        bandit.gradient(0.0)

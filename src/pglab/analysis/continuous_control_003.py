@@ -5,6 +5,7 @@ on (one number per run, :mod:`pglab.stats`). Nothing here trains a learner."""
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
@@ -12,6 +13,7 @@ import torch
 from torch import nn
 
 from pglab.algos.ddpg import dpg_objective
+from pglab.validation import check_choice, check_real
 
 
 def steps_to_threshold(eval_table: pd.DataFrame, threshold: float) -> pd.DataFrame:
@@ -111,3 +113,188 @@ def full_step_share(updates: pd.DataFrame) -> pd.Series:
     KL boundary by the quadratic model, was accepted (``step_fraction`` 1 and ``accepted``)."""
     first = (updates["step_fraction"] == 1.0) & (updates["accepted"] == 1.0)
     return first.groupby(updates["variant"]).mean()
+
+
+# --- Bias of approximate critics (seed 003 slides 25, 27, 35)
+#
+# The cosine bandit of :func:`cosine_bandit` with a critic Q_w fitted by least squares to sampled rewards, and
+# three estimators of dJ/dtheta built from it: REINFORCE (the true reward), actor-critic (Q_w in place of the
+# reward) and the value gradient (dQ_w/da da/dtheta at a = theta s + sigma eps, SVG(0)-style).
+
+#: Estimators of dJ/dtheta; REINFORCE uses the true reward, the other two the fitted critic.
+ESTIMATORS = ("REINFORCE", "actor-critic", "value gradient")
+#: Critic families (features of (s, a)) fitted by least squares; the true reward is in none of them.
+CRITIC_FAMILIES = {
+    "linear in a": "Q_w = w0 + w1 s + w2 s² + w3 a",
+    "quadratic": "Q_w = w0 + w1 s + w2 s² + w3 a + w4 s a + w5 a² (no cos term)",
+    "compatible": "Q_w = w ∇θ log π(a|s) = w (a − θ s) s / σ² (Sutton et al. 2000)",
+}
+#: Gauss-Hermite nodes for expectations over a ~ N(theta s, sigma^2): exact for polynomials of degree < 80.
+QUADRATURE_NODES = 40
+
+
+@dataclass(frozen=True)
+class CosineBandit:
+    """r(s, a) = -(a - k s)^2 + c cos a, s uniform on ``states``, policy a ~ N(theta s, sigma^2).
+
+    The defaults are :func:`cosine_bandit`'s. ``sigma`` is an argument of each method, ``theta`` is fixed.
+    """
+
+    theta: float = 0.4
+    k: float = 1.3
+    c: float = 2.0
+    states: tuple[float, ...] = (-1.5, -0.4, 0.3, 0.9, 2.0)
+
+    def reward(self, s: np.ndarray, a: np.ndarray) -> np.ndarray:
+        return -((a - self.k * s) ** 2) + self.c * np.cos(a)
+
+    def gradient(self, sigma: float) -> float:
+        """The exact dJ/dtheta: mean_s[-2 (theta - k) s^2 - c exp(-sigma^2 / 2) s sin(theta s)]."""
+        s = np.asarray(self.states)
+        decay = math.exp(-(_sigma(sigma) ** 2) / 2)
+        return float(np.mean(-2 * (self.theta - self.k) * s**2 - self.c * decay * s * np.sin(self.theta * s)))
+
+    def score(self, s: np.ndarray, a: np.ndarray, sigma: float) -> np.ndarray:
+        """d/dtheta log pi(a | s) = (a - theta s) s / sigma^2."""
+        return (a - self.theta * s) * s / sigma**2
+
+    def sample(self, n: int, sigma: float, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+        """``n`` on-policy pairs (s, a): s uniform on the states, a = theta s + sigma eps."""
+        s = rng.choice(np.asarray(self.states), n)
+        return s, self.theta * s + _sigma(sigma) * rng.standard_normal(n)
+
+    def expect(self, f, sigma: float) -> np.ndarray:
+        """E over s and a ~ N(theta s, sigma^2) of ``f(s, a)`` (arrays of shape (m,) or (m, p)), by
+        Gauss-Hermite quadrature in a per state (exact for polynomials in a of degree < 2 QUADRATURE_NODES)."""
+        nodes, weights = np.polynomial.hermite_e.hermegauss(QUADRATURE_NODES)
+        s = np.repeat(np.asarray(self.states, dtype=float), len(nodes))
+        a = self.theta * s + _sigma(sigma) * np.tile(nodes, len(self.states))
+        w = np.tile(weights / math.sqrt(2 * math.pi), len(self.states)) / len(self.states)
+        values = np.asarray(f(s, a), dtype=float)
+        return np.tensordot(w, values, axes=(0, 0))
+
+
+def _sigma(sigma: float) -> float:
+    return check_real("CosineBandit", "sigma", sigma, 0.0, low_open=True)
+
+
+def critic_features(
+    family: str, s: np.ndarray, a: np.ndarray, bandit: CosineBandit, sigma: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """The features phi(s, a) of a critic family (rows) and their action derivatives d phi / da."""
+    check_choice("critic", "family", family, tuple(CRITIC_FAMILIES))
+    one, zero = np.ones_like(s), np.zeros_like(s)
+    if family == "compatible":
+        return bandit.score(s, a, sigma)[:, None], (s / sigma**2)[:, None]
+    features = [one, s, s**2, a]
+    slopes = [zero, zero, zero, one]
+    if family == "quadratic":
+        features += [s * a, a**2]
+        slopes += [s, 2 * a]
+    return np.stack(features, axis=1), np.stack(slopes, axis=1)
+
+
+def fit_critic(features: np.ndarray, targets: np.ndarray) -> np.ndarray:
+    """Least-squares weights w minimising |features w - targets|^2 (QR; ``features`` of full column rank)."""
+    q, r = np.linalg.qr(features)
+    return np.linalg.solve(r, q.T @ targets)
+
+
+def population_critic(family: str, bandit: CosineBandit, sigma: float) -> np.ndarray:
+    """The critic an infinite on-policy sample fits: w* = E[phi phi^T]^-1 E[phi r], by quadrature."""
+
+    def moments(s, a):
+        phi = critic_features(family, s, a, bandit, sigma)[0]
+        return np.concatenate(
+            [phi[:, :, None] * phi[:, None, :], (phi * bandit.reward(s, a)[:, None])[:, :, None]], 2
+        )
+
+    m = bandit.expect(moments, sigma)
+    return np.linalg.solve(m[:, :-1], m[:, -1])
+
+
+def gradient_samples(
+    family: str, w: np.ndarray, s: np.ndarray, a: np.ndarray, bandit: CosineBandit, sigma: float
+) -> dict[str, np.ndarray]:
+    """Per sample (s, a), each estimator of dJ/dtheta with the critic (family, w): REINFORCE score * r,
+    actor-critic score * Q_w(s, a), value gradient dQ_w/da(s, a) * da/dtheta (= s)."""
+    phi, slopes = critic_features(family, s, a, bandit, sigma)
+    score = bandit.score(s, a, sigma)
+    return {
+        "REINFORCE": score * bandit.reward(s, a),
+        "actor-critic": score * (phi @ w),
+        "value gradient": s * (slopes @ w),
+    }
+
+
+def estimator_means(family: str, w: np.ndarray, bandit: CosineBandit, sigma: float) -> dict[str, float]:
+    """The exact expectation of each estimator of :func:`gradient_samples` for a given critic (quadrature)."""
+
+    def stacked(s, a):
+        return np.stack(list(gradient_samples(family, w, s, a, bandit, sigma).values()), axis=1)
+
+    return dict(zip(ESTIMATORS, bandit.expect(stacked, sigma).tolist(), strict=True))
+
+
+def critic_bias_study(
+    bandit: CosineBandit,
+    sigmas,
+    seeds,
+    *,
+    n_fit: int,
+    n_batch: int,
+    replications: int,
+) -> pd.DataFrame:
+    """Repeat the whole procedure: fit every critic family on ``n_fit`` on-policy samples, then estimate the
+    gradient on ``n_batch`` fresh samples, ``replications`` times per (sigma, seed).
+
+    One row per (sigma, seed, replication, family, estimator): ``estimate`` (the batch mean), ``sample_std``
+    (the per-sample std in the batch), ``given_critic`` (the estimator's exact mean for that fitted critic) and
+    ``exact`` (dJ/dtheta). REINFORCE does not use the critic: it appears once, with family "true reward".
+    """
+    rows = []
+    for i, sigma in enumerate(sigmas):
+        exact = bandit.gradient(sigma)
+        for seed in seeds:
+            rng = np.random.default_rng([seed, i])
+            for rep in range(replications):
+                s_fit, a_fit = bandit.sample(n_fit, sigma, rng)
+                s, a = bandit.sample(n_batch, sigma, rng)
+                for family in CRITIC_FAMILIES:
+                    w = fit_critic(
+                        critic_features(family, s_fit, a_fit, bandit, sigma)[0], bandit.reward(s_fit, a_fit)
+                    )
+                    means = estimator_means(family, w, bandit, sigma)
+                    for name, values in gradient_samples(family, w, s, a, bandit, sigma).items():
+                        if name == "REINFORCE" and family != "linear in a":
+                            continue  # the same REINFORCE batch for every family: record it once
+                        rows.append(
+                            {
+                                "sigma": sigma,
+                                "seed": seed,
+                                "replication": rep,
+                                "family": "true reward" if name == "REINFORCE" else family,
+                                "estimator": name,
+                                "estimate": values.mean(),
+                                "sample_std": values.std(ddof=1),
+                                "given_critic": means[name],
+                                "exact": exact,
+                            }
+                        )
+    return pd.DataFrame(rows)
+
+
+def per_seed_bias(study: pd.DataFrame) -> pd.DataFrame:
+    """Per (sigma, family, estimator, seed), over its replications: the mean estimate, its relative bias
+    (mean / exact - 1), the mean per-sample std and the spread (std across replications of the estimate)."""
+    keys = ["sigma", "family", "estimator", "seed"]
+    g = study.groupby(keys, sort=False)
+    out = g.agg(
+        estimate=("estimate", "mean"),
+        sample_std=("sample_std", "mean"),
+        spread=("estimate", "std"),
+        given_critic=("given_critic", "mean"),
+        exact=("exact", "first"),
+    ).reset_index()
+    out["relative_bias"] = out["estimate"] / out["exact"] - 1
+    return out
