@@ -45,6 +45,15 @@ QPROP_WARMUP = scaled(smoke=512, default=10_000, paper=10_000)  # transitions be
 EVAL_EPISODES = scaled(smoke=2, default=10, paper=20)  # deterministic episodes per evaluation
 BANDIT_SAMPLES = scaled(smoke=100_000, default=1_000_000, paper=4_000_000)  # Monte Carlo samples per sigma
 QPROP_BATCHES = scaled(smoke=100, default=400, paper=2_000)  # gradient estimates per eta on the bandit
+BIAS_SIGMAS = (1.0, 0.5, 0.3, 0.1)  # policy standard deviations of the critic-bias study (section 6)
+BIAS_SEEDS = scaled(
+    smoke=3, default=20, paper=50
+)  # independent seeds of the whole fit-and-estimate procedure
+BIAS_REPLICATIONS = scaled(
+    smoke=5, default=50, paper=200
+)  # critic fits + gradient batches per seed and sigma
+CRITIC_FIT_SAMPLES = 1_000  # on-policy (s, a, r) samples each critic is fitted on (this notebook's choice)
+GRADIENT_BATCH = 1_000  # fresh samples each gradient estimate averages (this notebook's choice)
 NAF_NETWORKS = scaled(smoke=3, default=10, paper=30)  # random NAF networks for the greedy-action check
 THRESHOLD = -200.0  # Pendulum-v1 "solved": the upper end of rl-zoo's -150 ... -200 band (reference §2.1)
 WORKERS = scaled(smoke=1, default=None, paper=None)  # training processes (None: PGLAB_WORKERS or all cores)
@@ -56,6 +65,7 @@ from dataclasses import asdict
 import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
+import seaborn as sns
 import torch
 
 from pglab.algos.ddpg import DDPGConfig, SB3DDPGConfig, SVG0Config
@@ -69,10 +79,17 @@ from pglab.algos.trpo import (
     bandit_gradient_samples,
 )
 from pglab.analysis.continuous_control_003 import (
+    CRITIC_FAMILIES,
+    ESTIMATORS,
+    CosineBandit,
     censored_steps,
     cosine_bandit,
+    critic_bias_study,
+    estimator_means,
     full_step_share,
     per_run_mean,
+    per_seed_bias,
+    population_critic,
     steps_to_threshold,
 )
 from pglab.notebook import markdown, start_notebook
@@ -83,6 +100,7 @@ from pglab.sweep import run_sweep
 nb = start_notebook("continuous_control_003")
 out, claims = nb.out, nb.claims
 notebook_start = time.perf_counter()
+
 
 # %%
 def recent(n: int) -> pd.DataFrame:
@@ -142,6 +160,51 @@ def reproduce(claim_id: str, decision, measured=None, figure: str | None = None)
     return claims.reproduction(
         claim_id, source=source, statement=statement, decision=decision, measured=measured, figure=figure
     )
+
+
+# %% [markdown]
+# The bias claims of section 6 (seed 003 slides 25, 27, 35), declared before it computes anything. The critics
+# are fitted by least squares on the one-step cosine bandit of section 2; the claims' misspecified critic is
+# the family "linear in a" (Q_w = w0 + w1 s + w2 s² + w3 a), the control is Sutton et al.'s compatible critic.
+# Each seed repeats the whole procedure (fit, then estimate on fresh samples) `BIAS_REPLICATIONS` times; a
+# claim holds at every σ of `BIAS_SIGMAS`. The seed gives no number for "biased", so a relative bias of 10% of
+# |∇J| is this project's threshold for *materially* biased (and the margin of "unbiased").
+
+# %%
+BIAS_CRITIC = "linear in a"  # the misspecified critic of the bias claims
+MATERIAL_BIAS = 0.10
+MATERIAL_SOURCE = "this project's threshold for a material bias: 10% of |∇J| (seed 003 states no number)"
+PLANNED |= {
+    "actor_critic_biased": (
+        "seed 003 slide 27 ('reduce variance, but biased estimate')",
+        "actor-critic with a misspecified least-squares critic (linear in a) is materially biased:"
+        " per seed |mean estimate / ∇J − 1| above 10%, at every σ",
+        Threshold(MATERIAL_BIAS, MATERIAL_SOURCE),
+    ),
+    "value_gradient_biased": (
+        "seed 003 slide 35 ('biased estimate – it depends on function approximation of Q')",
+        "the value gradient ∇_a Q_w ∂a/∂θ with the same critic is materially biased, at every σ",
+        Threshold(MATERIAL_BIAS, MATERIAL_SOURCE),
+    ),
+    "compatible_critic_unbiased": (
+        "Sutton et al. 2000 Thm. 2 (compatible function approximation)",
+        "a compatible critic Q_w = w ∇θ log π fitted by least squares removes the bias: the actor-critic and"
+        " value-gradient means lie within 10% of ∇J, at every σ",
+        Equivalence(MATERIAL_BIAS, MATERIAL_SOURCE, relative=True),
+    ),
+    "fitted_value_gradient_low_variance": (
+        "seed 003 slide 35 ('low-variance estimate') against slide 25 ('high-variance')",
+        "with a fitted critic of any family, the value gradient's per-sample std is below REINFORCE's"
+        " (paired by seed), at every σ",
+        Ordering(higher_is_better=False, paired=True),
+    ),
+    "value_gradient_less_stable": (
+        "seed 003 slide 35 ('less stable') against slide 25 ('stable')",
+        "the value-gradient estimate (a fitted critic of each family, then a batch) spreads more across"
+        " independent replications than REINFORCE's estimate from the same batch size (paired by seed), at every σ",
+        Ordering(higher_is_better=True, paired=True),
+    ),
+}
 
 
 # %% [markdown]
@@ -655,6 +718,252 @@ reproduce(
     },
     figure="qprop_variance_ratio",
 )
+recent(2)
+
+# %% [markdown]
+# ## 6. Bias of approximate critics (seed 003 slides 27, 35)
+# Section 2 gave the value gradient the true reward as its critic, and it was unbiased. Slides 27 and 35 say
+# that with a *learned* critic Q_w ≈ Q both the actor-critic gradient E[∇θ log π · Q_w] and the value gradient
+# E[∇_a Q_w ∂a/∂θ] are biased, because they inherit the critic's approximation error. On the cosine bandit
+# (r = −(a − ks)² + c cos a, a ~ N(θs, σ²), five states) the exact ∇J is known, so the bias can be measured.
+# Each critic is fitted by least squares on `CRITIC_FIT_SAMPLES` on-policy samples; each estimator then
+# averages `GRADIENT_BATCH` fresh samples. The critic families (none contains the true reward):
+#
+# - **linear in a**: Q_w = w0 + w1 s + w2 s² + w3 a, the claims' misspecified critic;
+# - **quadratic**: Q_w = w0 + w1 s + w2 s² + w3 a + w4 sa + w5 a², the reward without its cos term;
+# - **compatible**: Q_w = w ∇θ log π = w (a − θs)s/σ² (Sutton et al. 2000), the control.
+#
+# Two facts predict the outcome before any sampling. (1) Stein's lemma for a Gaussian policy,
+# E[(a − θs)/σ² · f(a)] = E[f′(a)], makes the actor-critic and value-gradient estimators with the *same*
+# critic equal in expectation: they share one bias and differ only in variance. (2) The least-squares normal
+# equations say E[φ (Q_w − r)] = 0 for every feature φ; if the features span the score ∇θ log π, then
+# E[∇θ log π · Q_w] = E[∇θ log π · r] = ∇J. The compatible critic is the extreme case; the quadratic critic
+# spans it too (sa and s²), so it should be unbiased although it cannot represent r. The critic linear in a
+# lacks the sa term. The population (infinite-sample) critics are checked first, exactly by quadrature.
+
+# %%
+bandit_b = CosineBandit()  # section 2's problem: theta 0.4, k 1.3, c 2, five states
+population = pd.DataFrame(
+    [
+        {"sigma": sig, "family": fam, "exact": bandit_b.gradient(sig)}
+        | estimator_means(fam, population_critic(fam, bandit_b, sig), bandit_b, sig)
+        for sig in BIAS_SIGMAS
+        for fam in CRITIC_FAMILIES
+    ]
+)
+population["relative_bias"] = population["actor-critic"] / population["exact"] - 1
+print(population.to_string(index=False, float_format=lambda v: f"{v:.4g}"))
+stein_gap = (population["actor-critic"] - population["value gradient"]).abs().max()
+spanning = population[population["family"] != BIAS_CRITIC]["relative_bias"].abs().max()
+claims.check(
+    "critic_bias_population",
+    source="seed 003 slides 27, 35; Stein's lemma; Sutton et al. 2000 (least-squares normal equations)",
+    min_scale="smoke",
+    statement="with infinite-sample least-squares critics: actor-critic and value gradient have the same mean;"
+    " critics whose features span ∇θ log π (quadratic, compatible) are unbiased; the critic linear in a is not",
+    expected="|AC − VG| < 1e-9 |∇J|; |bias| < 1e-9 |∇J| for quadratic and compatible; > 10% for linear in a",
+    measured={
+        "max |AC - VG| / |grad|": stein_gap / population["exact"].abs().min(),
+        "max |relative bias|, spanning critics": spanning,
+        **{
+            f"relative bias, linear in a, sigma={r.sigma:g}": r.relative_bias
+            for r in population[population["family"] == BIAS_CRITIC].itertuples()
+        },
+    },
+    holds=bool(
+        stein_gap < 1e-9 * population["exact"].abs().min()
+        and spanning < 1e-9
+        and (population[population["family"] == BIAS_CRITIC]["relative_bias"].abs() > MATERIAL_BIAS).all()
+    ),
+)
+recent(1)
+
+# %% [markdown]
+# Now the procedure itself, with its sampling noise: per σ and seed, `BIAS_REPLICATIONS` independent critic
+# fits, each followed by one gradient batch. Per seed we keep the mean estimate (its relative bias), the mean
+# per-sample std, and the spread (std across replications of the batch estimate: how much one update's
+# gradient varies from one critic fit and batch to the next).
+
+# %%
+cpu_start = time.process_time()
+study = critic_bias_study(
+    bandit_b,
+    BIAS_SIGMAS,
+    range(BIAS_SEEDS),
+    n_fit=CRITIC_FIT_SAMPLES,
+    n_batch=GRADIENT_BATCH,
+    replications=BIAS_REPLICATIONS,
+)
+per_seed = per_seed_bias(study)
+bias_cpu_s = time.process_time() - cpu_start
+bias_table = per_seed.groupby(["sigma", "family", "estimator"], sort=False)[
+    ["relative_bias", "sample_std", "spread"]
+].mean()
+print(f"{len(study):,} estimates in {bias_cpu_s:.1f} CPU s")
+print(bias_table.to_string(float_format=lambda v: f"{v:.4g}"))
+
+
+def seed_values(sigma: float, family: str, estimator: str, column: str) -> np.ndarray:
+    """One number per seed (ordered by seed) of the per-seed summary, for a rule of pglab.stats."""
+    rows = per_seed[
+        (per_seed["sigma"] == sigma) & (per_seed["family"] == family) & (per_seed["estimator"] == estimator)
+    ]
+    return rows.sort_values("seed")[column].to_numpy()
+
+
+# %%
+panels = ["linear in a", "quadratic", "compatible"]
+shown = pd.concat(  # REINFORCE (no critic) beside the critic estimators in every panel
+    [per_seed[per_seed["family"] == fam] for fam in panels]
+    + [per_seed[per_seed["estimator"] == "REINFORCE"].assign(family=fam) for fam in panels]
+).rename(columns={"family": "critic"})
+use_style()
+grid = sns.catplot(
+    shown,
+    kind="point",
+    x="sigma",
+    y="relative_bias",
+    hue="estimator",
+    col="critic",
+    col_order=panels,
+    hue_order=list(ESTIMATORS),
+    order=sorted(BIAS_SIGMAS),
+    errorbar=("ci", 95),
+    seed=0,
+    dodge=0.3,
+    linestyles="none",
+    height=3.6,
+    aspect=0.9,
+)
+for ax in grid.axes.flat:
+    ax.axhspan(-MATERIAL_BIAS, MATERIAL_BIAS, color="gray", alpha=0.15)
+    ax.axhline(0, color="black", lw=0.8)
+grid.set_axis_labels("policy standard deviation σ", "estimator mean / ∇J − 1")
+grid.figure.suptitle(
+    f"seed 003 slides 27, 35: bias of least-squares critics (mean, 95% CI over n = {BIAS_SEEDS} seeds;"
+    f" band ±{MATERIAL_BIAS:.0%})",
+    y=1.04,
+)
+save(grid.figure, out / "critic_bias", shown)
+plt.close(grid.figure)
+
+# %%
+variability = per_seed.melt(
+    id_vars=["sigma", "family", "estimator", "seed"], value_vars=["sample_std", "spread"], var_name="measure"
+)
+variability["estimator"] = variability["estimator"] + np.where(
+    variability["estimator"] == "REINFORCE", "", " (" + variability["family"] + ")"
+)
+grid = sns.relplot(
+    variability,
+    kind="line",
+    x="sigma",
+    y="value",
+    hue="estimator",
+    col="measure",
+    marker="o",
+    errorbar=("ci", 95),
+    seed=0,
+    height=3.8,
+    facet_kws={"sharey": False},
+)
+grid.set(xscale="log", yscale="log")
+grid.set_axis_labels("policy standard deviation σ", "std of the gradient estimate")
+grid.axes.flat[0].set_title("per sample")
+grid.axes.flat[1].set_title(f"across replications (batch of {GRADIENT_BATCH:,})")
+grid.figure.suptitle(f"seed 003 slides 25, 35: variance and stability (n = {BIAS_SEEDS} seeds)", y=1.04)
+save(grid.figure, out / "critic_variance", variability)
+plt.close(grid.figure)
+
+
+# %%
+def planned_rule(claim_id: str):
+    return PLANNED[claim_id][2]
+
+
+biased = {
+    claim_id: all_of(
+        [
+            planned_rule(claim_id).decide(
+                np.abs(seed_values(sig, BIAS_CRITIC, estimator, "relative_bias")), name=f"|bias| σ={sig:g}"
+            )
+            for sig in BIAS_SIGMAS
+        ]
+    )
+    for claim_id, estimator in (
+        ("actor_critic_biased", "actor-critic"),
+        ("value_gradient_biased", "value gradient"),
+    )
+}
+for claim_id, estimator in (
+    ("actor_critic_biased", "actor-critic"),
+    ("value_gradient_biased", "value gradient"),
+):
+    reproduce(
+        claim_id,
+        biased[claim_id],
+        measured={
+            f"sigma={r.sigma:g}": r.relative_bias
+            for r in bias_table.xs((BIAS_CRITIC, estimator), level=(1, 2)).reset_index().itertuples()
+        },
+        figure="critic_bias",
+    )
+compatible = all_of(
+    [
+        planned_rule("compatible_critic_unbiased").decide(
+            seed_values(sig, "compatible", estimator, "estimate"),
+            target=bandit_b.gradient(sig),
+            names=(f"{estimator} σ={sig:g}", "∇J"),
+        )
+        for sig in BIAS_SIGMAS
+        for estimator in ("actor-critic", "value gradient")
+    ]
+)
+reproduce(
+    "compatible_critic_unbiased",
+    compatible,
+    measured={
+        f"{e}, sigma={s:g}": v
+        for (s, _, e), v in bias_table.xs("compatible", level=1, drop_level=False)["relative_bias"].items()
+    },
+    figure="critic_bias",
+)
+recent(3)
+
+
+# %%
+def versus_reinforce(claim_id: str, column: str):
+    """The planned ordering of the value gradient (each critic family) against REINFORCE, at every sigma."""
+    return all_of(
+        [
+            planned_rule(claim_id).decide(
+                seed_values(sig, fam, "value gradient", column),
+                seed_values(sig, "true reward", "REINFORCE", column),
+                names=(f"VG ({fam}) σ={sig:g}", "REINFORCE"),
+            )
+            for sig in BIAS_SIGMAS
+            for fam in CRITIC_FAMILIES
+        ]
+    )
+
+
+for claim_id, column in (
+    ("fitted_value_gradient_low_variance", "sample_std"),
+    ("value_gradient_less_stable", "spread"),
+):
+    reproduce(
+        claim_id,
+        versus_reinforce(claim_id, column),
+        measured={
+            f"VG/REINFORCE {column}, {fam}, sigma={sig:g}": bias_table.loc[
+                (sig, fam, "value gradient"), column
+            ]
+            / bias_table.loc[(sig, "true reward", "REINFORCE"), column]
+            for sig in BIAS_SIGMAS
+            for fam in CRITIC_FAMILIES
+        },
+        figure="critic_variance",
+    )
 recent(2)
 
 # %% [markdown]
