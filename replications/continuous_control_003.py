@@ -192,6 +192,12 @@ PLANNED |= {
         " value-gradient means lie within 10% of ∇J, at every σ",
         Equivalence(MATERIAL_BIAS, MATERIAL_SOURCE, relative=True),
     ),
+    "off_policy_value_gradient_biased": (
+        "seed 003 slide 35 ('biased estimate – it depends on function approximation of Q'; 'off-policy')",
+        "the value gradient with the quadratic critic fitted off-policy (on a ~ N(0, 1), as from a replay"
+        " buffer of exploratory actions) is materially biased, at every σ",
+        Threshold(MATERIAL_BIAS, MATERIAL_SOURCE),
+    ),
     "fitted_value_gradient_low_variance": (
         "seed 003 slide 35 ('low-variance estimate') against slide 25 ('high-variance')",
         "with a fitted critic of any family, the value gradient's per-sample std is below REINFORCE's"
