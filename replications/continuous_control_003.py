@@ -172,6 +172,7 @@ def reproduce(claim_id: str, decision, measured=None, figure: str | None = None)
 
 # %%
 BIAS_CRITIC = "linear in a"  # the misspecified critic of the bias claims
+VARIANCE_FAMILIES = ("linear in a", "quadratic", "compatible")  # the critics of the two variance claims
 MATERIAL_BIAS = 0.10
 MATERIAL_SOURCE = "this project's threshold for a material bias: 10% of |∇J| (seed 003 states no number)"
 PLANNED |= {
@@ -200,13 +201,13 @@ PLANNED |= {
     ),
     "fitted_value_gradient_low_variance": (
         "seed 003 slide 35 ('low-variance estimate') against slide 25 ('high-variance')",
-        "with a fitted critic of any family, the value gradient's per-sample std is below REINFORCE's"
-        " (paired by seed), at every σ",
+        "with a fitted critic of each on-policy family, the value gradient's per-sample std is below"
+        " REINFORCE's (paired by seed), at every σ",
         Ordering(higher_is_better=False, paired=True),
     ),
     "value_gradient_less_stable": (
         "seed 003 slide 35 ('less stable') against slide 25 ('stable')",
-        "the value-gradient estimate (a fitted critic of each family, then a batch) spreads more across"
+        "the value-gradient estimate (a fitted critic of each on-policy family, then a batch) spreads more across"
         " independent replications than REINFORCE's estimate from the same batch size (paired by seed), at every σ",
         Ordering(higher_is_better=True, paired=True),
     ),
@@ -737,7 +738,9 @@ recent(2)
 #
 # - **linear in a**: Q_w = w0 + w1 s + w2 s² + w3 a, the claims' misspecified critic;
 # - **quadratic**: Q_w = w0 + w1 s + w2 s² + w3 a + w4 sa + w5 a², the reward without its cos term;
-# - **compatible**: Q_w = w ∇θ log π = w (a − θs)s/σ² (Sutton et al. 2000), the control.
+# - **compatible**: Q_w = w ∇θ log π = w (a − θs)s/σ² (Sutton et al. 2000), the control;
+# - **quadratic, off-policy**: the quadratic family fitted on a behaviour policy a ~ N(0, 1) instead of π, as a
+#   DDPG critic is fitted on a replay buffer of older, exploratory actions (slide 35: "off-policy").
 #
 # Two facts predict the outcome before any sampling. (1) Stein's lemma for a Gaussian policy,
 # E[(a − θs)/σ² · f(a)] = E[f′(a)], makes the actor-critic and value-gradient estimators with the *same*
@@ -745,7 +748,8 @@ recent(2)
 # equations say E[φ (Q_w − r)] = 0 for every feature φ; if the features span the score ∇θ log π, then
 # E[∇θ log π · Q_w] = E[∇θ log π · r] = ∇J. The compatible critic is the extreme case; the quadratic critic
 # spans it too (sa and s²), so it should be unbiased although it cannot represent r. The critic linear in a
-# lacks the sa term. The population (infinite-sample) critics are checked first, exactly by quadrature.
+# lacks the sa term; the off-policy critic's normal equations hold under the behaviour policy, not under π.
+# The population (infinite-sample) critics are checked first, exactly by quadrature.
 
 # %%
 bandit_b = CosineBandit()  # section 2's problem: theta 0.4, k 1.3, c 2, five states
@@ -760,20 +764,21 @@ population = pd.DataFrame(
 population["relative_bias"] = population["actor-critic"] / population["exact"] - 1
 print(population.to_string(index=False, float_format=lambda v: f"{v:.4g}"))
 stein_gap = (population["actor-critic"] - population["value gradient"]).abs().max()
-spanning = population[population["family"] != BIAS_CRITIC]["relative_bias"].abs().max()
+spanning = population[population["family"].isin(["quadratic", "compatible"])]["relative_bias"].abs().max()
 claims.check(
     "critic_bias_population",
     source="seed 003 slides 27, 35; Stein's lemma; Sutton et al. 2000 (least-squares normal equations)",
     min_scale="smoke",
     statement="with infinite-sample least-squares critics: actor-critic and value gradient have the same mean;"
-    " critics whose features span ∇θ log π (quadratic, compatible) are unbiased; the critic linear in a is not",
+    " on-policy critics whose features span ∇θ log π (quadratic, compatible) are unbiased; the critic linear"
+    " in a is not",
     expected="|AC − VG| < 1e-9 |∇J|; |bias| < 1e-9 |∇J| for quadratic and compatible; > 10% for linear in a",
     measured={
         "max |AC - VG| / |grad|": stein_gap / population["exact"].abs().min(),
         "max |relative bias|, spanning critics": spanning,
         **{
-            f"relative bias, linear in a, sigma={r.sigma:g}": r.relative_bias
-            for r in population[population["family"] == BIAS_CRITIC].itertuples()
+            f"relative bias, {r.family}, sigma={r.sigma:g}": r.relative_bias
+            for r in population[population["family"].str.startswith(("linear", "quadratic,"))].itertuples()
         },
     },
     holds=bool(
@@ -818,7 +823,7 @@ def seed_values(sigma: float, family: str, estimator: str, column: str) -> np.nd
 
 
 # %%
-panels = ["linear in a", "quadratic", "compatible"]
+panels = list(CRITIC_FAMILIES)
 shown = pd.concat(  # REINFORCE (no critic) beside the critic estimators in every panel
     [per_seed[per_seed["family"] == fam] for fam in panels]
     + [per_seed[per_seed["estimator"] == "REINFORCE"].assign(family=fam) for fam in panels]
@@ -856,24 +861,24 @@ plt.close(grid.figure)
 # %%
 variability = per_seed.melt(
     id_vars=["sigma", "family", "estimator", "seed"], value_vars=["sample_std", "spread"], var_name="measure"
-)
-variability["estimator"] = variability["estimator"] + np.where(
-    variability["estimator"] == "REINFORCE", "", " (" + variability["family"] + ")"
-)
+).rename(columns={"family": "critic"})
 grid = sns.relplot(
     variability,
     kind="line",
     x="sigma",
     y="value",
-    hue="estimator",
+    hue="critic",
+    hue_order=["true reward", *CRITIC_FAMILIES],
+    style="estimator",
+    style_order=list(ESTIMATORS),
     col="measure",
-    marker="o",
+    markers=True,
     errorbar=("ci", 95),
     seed=0,
-    height=3.8,
+    height=4,
     facet_kws={"sharey": False},
 )
-grid.set(xscale="log", yscale="log")
+grid.set(xscale="log", yscale="log", xticks=list(BIAS_SIGMAS), xticklabels=[f"{s:g}" for s in BIAS_SIGMAS])
 grid.set_axis_labels("policy standard deviation σ", "std of the gradient estimate")
 grid.axes.flat[0].set_title("per sample")
 grid.axes.flat[1].set_title(f"across replications (batch of {GRADIENT_BATCH:,})")
@@ -883,94 +888,113 @@ plt.close(grid.figure)
 
 
 # %%
-def planned_rule(claim_id: str):
-    return PLANNED[claim_id][2]
-
-
-biased = {
-    claim_id: all_of(
+def biased(claim_id: str, family: str, estimator: str) -> None:
+    """Decide a planned "materially biased" claim on the per-seed |relative bias|, at every sigma."""
+    decision = all_of(
         [
-            planned_rule(claim_id).decide(
-                np.abs(seed_values(sig, BIAS_CRITIC, estimator, "relative_bias")), name=f"|bias| σ={sig:g}"
+            PLANNED[claim_id][2].decide(
+                np.abs(seed_values(sig, family, estimator, "relative_bias")), name=f"|bias| σ={sig:g}"
             )
             for sig in BIAS_SIGMAS
         ]
     )
-    for claim_id, estimator in (
-        ("actor_critic_biased", "actor-critic"),
-        ("value_gradient_biased", "value gradient"),
-    )
-}
-for claim_id, estimator in (
-    ("actor_critic_biased", "actor-critic"),
-    ("value_gradient_biased", "value gradient"),
-):
-    reproduce(
-        claim_id,
-        biased[claim_id],
-        measured={
-            f"sigma={r.sigma:g}": r.relative_bias
-            for r in bias_table.xs((BIAS_CRITIC, estimator), level=(1, 2)).reset_index().itertuples()
-        },
-        figure="critic_bias",
-    )
+    measured = {
+        f"sigma={sig:g}": bias_table.loc[(sig, family, estimator), "relative_bias"] for sig in BIAS_SIGMAS
+    }
+    reproduce(claim_id, decision, measured=measured, figure="critic_bias")
+
+
+biased("actor_critic_biased", BIAS_CRITIC, "actor-critic")
+biased("value_gradient_biased", BIAS_CRITIC, "value gradient")
+biased("off_policy_value_gradient_biased", "quadratic, off-policy", "value gradient")
+critic_estimators = [(sig, e) for sig in BIAS_SIGMAS for e in ("actor-critic", "value gradient")]
 compatible = all_of(
     [
-        planned_rule("compatible_critic_unbiased").decide(
-            seed_values(sig, "compatible", estimator, "estimate"),
+        PLANNED["compatible_critic_unbiased"][2].decide(
+            seed_values(sig, "compatible", e, "estimate"),
             target=bandit_b.gradient(sig),
-            names=(f"{estimator} σ={sig:g}", "∇J"),
+            names=(f"{e} σ={sig:g}", "∇J"),
         )
-        for sig in BIAS_SIGMAS
-        for estimator in ("actor-critic", "value gradient")
+        for sig, e in critic_estimators
     ]
 )
 reproduce(
     "compatible_critic_unbiased",
     compatible,
     measured={
-        f"{e}, sigma={s:g}": v
-        for (s, _, e), v in bias_table.xs("compatible", level=1, drop_level=False)["relative_bias"].items()
+        f"{e}, sigma={sig:g}": bias_table.loc[(sig, "compatible", e), "relative_bias"]
+        for sig, e in critic_estimators
     },
     figure="critic_bias",
 )
-recent(3)
+recent(4)
 
 
 # %%
-def versus_reinforce(claim_id: str, column: str):
-    """The planned ordering of the value gradient (each critic family) against REINFORCE, at every sigma."""
-    return all_of(
+def versus_reinforce(claim_id: str, column: str) -> None:
+    """Decide a planned ordering of the value gradient (each on-policy critic) against REINFORCE, every sigma."""
+    pairs = [(sig, fam) for sig in BIAS_SIGMAS for fam in VARIANCE_FAMILIES]
+    reinforce = {sig: seed_values(sig, "true reward", "REINFORCE", column) for sig in BIAS_SIGMAS}
+    decision = all_of(
         [
-            planned_rule(claim_id).decide(
+            PLANNED[claim_id][2].decide(
                 seed_values(sig, fam, "value gradient", column),
-                seed_values(sig, "true reward", "REINFORCE", column),
+                reinforce[sig],
                 names=(f"VG ({fam}) σ={sig:g}", "REINFORCE"),
             )
-            for sig in BIAS_SIGMAS
-            for fam in CRITIC_FAMILIES
+            for sig, fam in pairs
         ]
     )
+    measured = {
+        f"VG/REINFORCE, {fam}, sigma={sig:g}": bias_table.loc[(sig, fam, "value gradient"), column]
+        / bias_table.loc[(sig, "true reward", "REINFORCE"), column]
+        for sig, fam in pairs
+    }
+    reproduce(claim_id, decision, measured=measured, figure="critic_variance")
 
 
-for claim_id, column in (
-    ("fitted_value_gradient_low_variance", "sample_std"),
-    ("value_gradient_less_stable", "spread"),
-):
-    reproduce(
-        claim_id,
-        versus_reinforce(claim_id, column),
-        measured={
-            f"VG/REINFORCE {column}, {fam}, sigma={sig:g}": bias_table.loc[
-                (sig, fam, "value gradient"), column
-            ]
-            / bias_table.loc[(sig, "true reward", "REINFORCE"), column]
-            for sig in BIAS_SIGMAS
-            for fam in CRITIC_FAMILIES
-        },
-        figure="critic_variance",
-    )
+versus_reinforce("fitted_value_gradient_low_variance", "sample_std")
+versus_reinforce("value_gradient_less_stable", "spread")
 recent(2)
+
+# %%
+bias_claims = {c.id: c for c in claims.items}
+
+
+def stated(claim_id: str) -> str:
+    """A claim's verdict with n and its deciding 95% interval, for the prose."""
+    c = bias_claims[claim_id]
+    ci = f", deciding 95% CI [{c.interval[0]:.3g}, {c.interval[1]:.3g}]" if c.interval else ""
+    return f"*{c.verdict}* (n = {c.n} seeds{ci})"
+
+
+pop = population.set_index(["family", "sigma"])["relative_bias"]
+off = pop["quadratic, off-policy"]  # exact (infinite-sample) biases of the off-policy critic
+spread_ratio = bias_claims["value_gradient_less_stable"].measured
+markdown(
+    f"**Bias of approximate critics.** With infinite data the critic linear in a misses ∇J by"
+    f" {pop[BIAS_CRITIC].abs().mean():.0%} at every σ (range {np.ptp(pop[BIAS_CRITIC]):.1%}), and the actor-critic"
+    " and value-gradient means agree to rounding (Stein's lemma), so the two estimators share one bias. With"
+    f" {CRITIC_FIT_SAMPLES:,}-sample fits, the actor-critic is materially biased: {stated('actor_critic_biased')};"
+    f" so is the value gradient: {stated('value_gradient_biased')}. The quadratic critic cannot represent"
+    " c cos a either, yet fitted on-policy it is exactly unbiased in the limit, like the compatible critic"
+    f" (fitted: {stated('compatible_critic_unbiased')}): least squares makes E[∇θ log π (Q_w − r)] = 0 whenever"
+    " the features span the score. The bias therefore comes from what the critic misses *along ∇θ log π*, not"
+    " from misspecification as such. Fitted off-policy (a ~ N(0, 1)) the same quadratic critic has an exact bias"
+    f" of {', '.join(f'{v:+.0%} at σ = {s:g}' for s, v in off.items())} (fitted:"
+    f" {stated('off_policy_value_gradient_biased')}): its normal equations hold under the behaviour policy, and"
+    " the bias grows as π moves away from it. This is slide 35's point: a value gradient from an off-policy"
+    " critic depends on where the critic was fitted.\n\n"
+    f"**Variance and stability.** Per sample, the value gradient against REINFORCE:"
+    f" {stated('fitted_value_gradient_low_variance')}. Across independent critic fits and batches of"
+    f" {GRADIENT_BATCH:,}, the value gradient's spread is {min(spread_ratio.values()):.2f}–"
+    f'{max(spread_ratio.values()):.2f} times REINFORCE\'s over critics and σ, so "less stable" is'
+    f" {stated('value_gradient_less_stable')} here. On a one-step bandit with a fixed policy the critic's fit"
+    " noise is the only source of instability; the slide's instability comes from training, where the actor"
+    " follows a critic that is learned from the actor's own changing data (section 3's DDPG runs). The critic"
+    " linear in a shows the danger of a low variance: its value gradient is the most repeatable and the most"
+    f" wrong. The study cost {bias_cpu_s:.1f} CPU s ({len(study):,} gradient estimates)."
+)
 
 # %% [markdown]
 # ## Claims

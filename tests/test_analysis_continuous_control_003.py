@@ -118,6 +118,20 @@ def test_critic_linear_in_a_gives_slope_times_mean_state_and_is_biased():
     assert abs(means["actor-critic"] / bandit.gradient(sigma) - 1) > 0.5
 
 
+def test_quadratic_critic_fitted_off_policy_by_hand():
+    """On a ~ N(0, 1), independent of s, the quadratic family fits the polynomial part of r exactly and projects
+    c cos a onto 1 and a^2: slope Cov(cos a, a^2) / Var(a^2) = -exp(-1/2) / 2 (E[a^2 cos a] = 0). So
+    w = (., ., ., 0, 2k, -1 - c exp(-1/2) / 2) and the critic estimators' mean is 2 E[s^2] (k + theta w5)."""
+    bandit, sigma = CosineBandit(), 0.3
+    w = population_critic("quadratic, off-policy", bandit, sigma)
+    w5 = -1 - bandit.c * math.exp(-0.5) / 2
+    np.testing.assert_allclose(w[3:], [0.0, 2 * bandit.k, w5], atol=1e-12)
+    mean_sq = np.mean(np.square(bandit.states))
+    means = estimator_means("quadratic, off-policy", w, bandit, sigma)
+    assert means["value gradient"] == pytest.approx(2 * mean_sq * (bandit.k + bandit.theta * w5), rel=1e-10)
+    assert means["actor-critic"] == pytest.approx(means["value gradient"], rel=1e-10)
+
+
 @pytest.mark.parametrize("family", ["linear in a", "quadratic", "compatible"])
 def test_estimator_means_agree_with_monte_carlo(family):
     bandit, sigma, n = CosineBandit(), 0.5, 400_000
@@ -136,7 +150,7 @@ def test_estimator_means_agree_with_monte_carlo(family):
 def test_per_seed_bias_summarises_replications():
     study = critic_bias_study(CosineBandit(), [0.5], [0, 1], n_fit=200, n_batch=100, replications=3)
     summary = per_seed_bias(study)
-    assert len(study) == 2 * 3 * 7 and len(summary) == 2 * 7
+    assert len(study) == 2 * 3 * 9 and len(summary) == 2 * 9  # REINFORCE + 4 families x 2 estimators
     first = study[
         (study["seed"] == 0) & (study["family"] == "quadratic") & (study["estimator"] == "value gradient")
     ]

@@ -5,7 +5,7 @@ on (one number per run, :mod:`pglab.stats`). Nothing here trains a learner."""
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import pandas as pd
@@ -123,12 +123,17 @@ def full_step_share(updates: pd.DataFrame) -> pd.Series:
 
 #: Estimators of dJ/dtheta; REINFORCE uses the true reward, the other two the fitted critic.
 ESTIMATORS = ("REINFORCE", "actor-critic", "value gradient")
-#: Critic families (features of (s, a)) fitted by least squares; the true reward is in none of them.
+#: Critic families (features of (s, a)) fitted by least squares; the true reward is in none of them. All but
+#: the off-policy one are fitted on samples of the policy itself.
 CRITIC_FAMILIES = {
     "linear in a": "Q_w = w0 + w1 s + w2 s² + w3 a",
     "quadratic": "Q_w = w0 + w1 s + w2 s² + w3 a + w4 s a + w5 a² (no cos term)",
     "compatible": "Q_w = w ∇θ log π(a|s) = w (a − θ s) s / σ² (Sutton et al. 2000)",
+    "quadratic, off-policy": "the quadratic family fitted on a behaviour policy a ~ N(0, 1) (a replay buffer)",
 }
+OFF_POLICY = ", off-policy"
+#: The behaviour policy a ~ N(BEHAVIOUR_THETA s, BEHAVIOUR_SIGMA^2) off-policy critics are fitted on.
+BEHAVIOUR_THETA, BEHAVIOUR_SIGMA = 0.0, 1.0
 #: Gauss-Hermite nodes for expectations over a ~ N(theta s, sigma^2): exact for polynomials of degree < 80.
 QUADRATURE_NODES = 40
 
@@ -183,6 +188,7 @@ def critic_features(
 ) -> tuple[np.ndarray, np.ndarray]:
     """The features phi(s, a) of a critic family (rows) and their action derivatives d phi / da."""
     check_choice("critic", "family", family, tuple(CRITIC_FAMILIES))
+    family = family.removesuffix(OFF_POLICY)
     one, zero = np.ones_like(s), np.zeros_like(s)
     if family == "compatible":
         return bandit.score(s, a, sigma)[:, None], (s / sigma**2)[:, None]
@@ -200,8 +206,15 @@ def fit_critic(features: np.ndarray, targets: np.ndarray) -> np.ndarray:
     return np.linalg.solve(r, q.T @ targets)
 
 
+def fit_distribution(family: str, bandit: CosineBandit, sigma: float) -> tuple[CosineBandit, float]:
+    """The policy (as a bandit with its theta) and sigma whose samples the critic family is fitted on."""
+    if family.endswith(OFF_POLICY):
+        return replace(bandit, theta=BEHAVIOUR_THETA), BEHAVIOUR_SIGMA
+    return bandit, sigma
+
+
 def population_critic(family: str, bandit: CosineBandit, sigma: float) -> np.ndarray:
-    """The critic an infinite on-policy sample fits: w* = E[phi phi^T]^-1 E[phi r], by quadrature."""
+    """The critic an infinite sample of its fit distribution fits: w* = E[phi phi^T]^-1 E[phi r] (quadrature)."""
 
     def moments(s, a):
         phi = critic_features(family, s, a, bandit, sigma)[0]
@@ -209,7 +222,8 @@ def population_critic(family: str, bandit: CosineBandit, sigma: float) -> np.nda
             [phi[:, :, None] * phi[:, None, :], (phi * bandit.reward(s, a)[:, None])[:, :, None]], 2
         )
 
-    m = bandit.expect(moments, sigma)
+    behaviour, behaviour_sigma = fit_distribution(family, bandit, sigma)
+    m = behaviour.expect(moments, behaviour_sigma)
     return np.linalg.solve(m[:, :-1], m[:, -1])
 
 
@@ -245,8 +259,9 @@ def critic_bias_study(
     n_batch: int,
     replications: int,
 ) -> pd.DataFrame:
-    """Repeat the whole procedure: fit every critic family on ``n_fit`` on-policy samples, then estimate the
-    gradient on ``n_batch`` fresh samples, ``replications`` times per (sigma, seed).
+    """Repeat the whole procedure: fit every critic family on ``n_fit`` samples of its fit distribution (the
+    policy, or the behaviour policy), then estimate the gradient on ``n_batch`` fresh on-policy samples,
+    ``replications`` times per (sigma, seed).
 
     One row per (sigma, seed, replication, family, estimator): ``estimate`` (the batch mean), ``sample_std``
     (the per-sample std in the batch), ``given_critic`` (the estimator's exact mean for that fitted critic) and
@@ -258,15 +273,18 @@ def critic_bias_study(
         for seed in seeds:
             rng = np.random.default_rng([seed, i])
             for rep in range(replications):
-                s_fit, a_fit = bandit.sample(n_fit, sigma, rng)
+                # one fit sample per fit distribution (the policy, the behaviour policy), shared by its families
+                distributions = dict.fromkeys(fit_distribution(f, bandit, sigma) for f in CRITIC_FAMILIES)
+                fit_data = {d: d[0].sample(n_fit, d[1], rng) for d in distributions}
                 s, a = bandit.sample(n_batch, sigma, rng)
                 for family in CRITIC_FAMILIES:
+                    s_fit, a_fit = fit_data[fit_distribution(family, bandit, sigma)]
                     w = fit_critic(
                         critic_features(family, s_fit, a_fit, bandit, sigma)[0], bandit.reward(s_fit, a_fit)
                     )
                     means = estimator_means(family, w, bandit, sigma)
                     for name, values in gradient_samples(family, w, s, a, bandit, sigma).items():
-                        if name == "REINFORCE" and family != "linear in a":
+                        if name == "REINFORCE" and family != next(iter(CRITIC_FAMILIES)):
                             continue  # the same REINFORCE batch for every family: record it once
                         rows.append(
                             {
