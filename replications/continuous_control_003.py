@@ -79,17 +79,10 @@ from pglab.algos.trpo import (
     bandit_gradient_samples,
 )
 from pglab.analysis.continuous_control_003 import (
-    CRITIC_FAMILIES,
-    ESTIMATORS,
-    CosineBandit,
     censored_steps,
     cosine_bandit,
-    critic_bias_study,
-    estimator_means,
     full_step_share,
     per_run_mean,
-    per_seed_bias,
-    population_critic,
     steps_to_threshold,
 )
 from pglab.notebook import markdown, start_notebook
@@ -175,6 +168,8 @@ BIAS_CRITIC = "linear in a"  # the misspecified critic of the bias claims
 VARIANCE_FAMILIES = ("linear in a", "quadratic", "compatible")  # the critics of the two variance claims
 MATERIAL_BIAS = 0.10
 MATERIAL_SOURCE = "this project's threshold for a material bias: 10% of |∇J| (seed 003 states no number)"
+
+# %%
 PLANNED |= {
     "actor_critic_biased": (
         "seed 003 slide 27 ('reduce variance, but biased estimate')",
@@ -752,7 +747,19 @@ recent(2)
 # The population (infinite-sample) critics are checked first, exactly by quadrature.
 
 # %%
+from pglab.analysis.continuous_control_003 import (
+    CRITIC_FAMILIES,
+    ESTIMATORS,
+    CosineBandit,
+    critic_bias_study,
+    estimator_means,
+    per_seed_bias,
+    population_critic,
+)
+
 bandit_b = CosineBandit()  # section 2's problem: theta 0.4, k 1.3, c 2, five states
+
+# %%
 population = pd.DataFrame(
     [
         {"sigma": sig, "family": fam, "exact": bandit_b.gradient(sig)}
