@@ -728,8 +728,8 @@ recent(2)
 # that with a *learned* critic Q_w ≈ Q both the actor-critic gradient E[∇θ log π · Q_w] and the value gradient
 # E[∇_a Q_w ∂a/∂θ] are biased, because they inherit the critic's approximation error. On the cosine bandit
 # (r = −(a − ks)² + c cos a, a ~ N(θs, σ²), five states) the exact ∇J is known, so the bias can be measured.
-# Each critic is fitted by least squares on `CRITIC_FIT_SAMPLES` on-policy samples; each estimator then
-# averages `GRADIENT_BATCH` fresh samples. The critic families (none contains the true reward):
+# Each critic is fitted by least squares on `CRITIC_FIT_SAMPLES` samples of π (except the off-policy one);
+# each estimator then averages `GRADIENT_BATCH` fresh samples of π. The critic families (none contains the true reward):
 #
 # - **linear in a**: Q_w = w0 + w1 s + w2 s² + w3 a, the claims' misspecified critic;
 # - **quadratic**: Q_w = w0 + w1 s + w2 s² + w3 a + w4 sa + w5 a², the reward without its cos term;
