@@ -107,6 +107,22 @@ def test_compatible_critic_is_unbiased_for_both_critic_estimators(sigma):
     assert means["value gradient"] == pytest.approx(exact, rel=1e-10)
 
 
+@pytest.mark.parametrize("sigma", [1.0, 0.1])
+def test_quadratic_critic_fitted_on_policy_is_unbiased_although_misspecified(sigma):
+    """Its features span the score (s a and s^2), so the normal equations give E[score (Q_w - r)] = 0; the cos
+    term it cannot represent leaves a nonzero residual (checked, so the critic is really misspecified)."""
+    bandit = CosineBandit()
+    w = population_critic("quadratic", bandit, sigma)
+    means = estimator_means("quadratic", w, bandit, sigma)
+    assert means["actor-critic"] == pytest.approx(bandit.gradient(sigma), rel=1e-10)
+    assert means["value gradient"] == pytest.approx(bandit.gradient(sigma), rel=1e-10)
+    residual = bandit.expect(
+        lambda s, a: (critic_features("quadratic", s, a, bandit, sigma)[0] @ w - bandit.reward(s, a)) ** 2,
+        sigma,
+    )
+    assert residual > 1e-8  # an exact fit leaves ~1e-28
+
+
 def test_critic_linear_in_a_gives_slope_times_mean_state_and_is_biased():
     """For Q_w = w0 + w1 s + w2 s^2 + w3 a: score * Q_w and s dQ_w/da both average to w3 mean(s) (by hand:
     E[(a - theta s) a | s] = sigma^2), far from dJ/dtheta, whose s^2 weighting the critic cannot express."""
