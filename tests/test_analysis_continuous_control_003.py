@@ -120,7 +120,7 @@ def test_quadratic_critic_fitted_on_policy_is_unbiased_although_misspecified(sig
         lambda s, a: (critic_features("quadratic", s, a, bandit, sigma)[0] @ w - bandit.reward(s, a)) ** 2,
         sigma,
     )
-    assert residual > 1e-8  # an exact fit leaves ~1e-28
+    assert residual > 1e-8  # the cos term is outside the family (at sigma = 0.1 it is nearly quadratic)
 
 
 def test_critic_linear_in_a_gives_slope_times_mean_state_and_is_biased():
