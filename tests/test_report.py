@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 import re
 import shutil
+import subprocess
 import textwrap
 from collections import Counter
 
@@ -290,3 +291,29 @@ def test_each_scale_writes_its_own_folders(project):
         figure_dir("paper", "default")  # would collide with the paper-scale folder
     with pytest.raises(ValueError, match="huge"):
         report.report_dir("huge")
+
+
+SLOW = GOOD.replace(
+    "# %% [markdown]\n# ## Discussion",
+    "# %%\nimport time\ntime.sleep(12)\n\n# %% [markdown]\n# ## Discussion",
+)
+
+
+def test_a_cell_over_its_limit_fails_by_name_and_default_scale_has_no_limit(project, monkeypatch):
+    (project / "labs" / "good.py").write_text(SLOW)
+    assert report.build("smoke", cell_timeout=8, quiet=True) == 1
+    smoke_readme = (project / "build" / "smoke" / "report" / "README.md").read_text()
+    assert "good.py failed in cell 3 (`import time`): it ran past the per-cell limit of 8 s" in smoke_readme
+    limits = []  # what the default scale hands the notebook subprocess
+    run = subprocess.run
+
+    def spy(cmd, **kwargs):
+        limits.append((kwargs["timeout"], "--cell-timeout" in cmd))
+        return run(cmd, **kwargs)
+
+    monkeypatch.setattr(report.subprocess, "run", spy)
+    assert report.build("default", quiet=True) == 0  # the 12 s cell runs to the end
+    assert limits == [(None, False)] and report.TIMEOUTS["default"] == report.TIMEOUTS["paper"] == (
+        None,
+        None,
+    )

@@ -391,10 +391,18 @@ def build_parser() -> argparse.ArgumentParser:
     report.add_argument("--only", nargs="+", metavar="NAME", help="build only these notebooks (file stems)")
     report.add_argument("--force", action="store_true", help="execute even if nothing changed")
     report.add_argument(
-        "--cell-timeout", type=_positive_int, default=1800, metavar="SECONDS", help="limit per cell"
+        "--cell-timeout",
+        type=_positive_int,
+        default=None,
+        metavar="SECONDS",
+        help="limit per cell (default: 1800 at smoke scale, none at default and paper scale)",
     )
     report.add_argument(
-        "--notebook-timeout", type=_positive_int, default=3600, metavar="SECONDS", help="limit per notebook"
+        "--notebook-timeout",
+        type=_positive_int,
+        default=None,
+        metavar="SECONDS",
+        help="limit per notebook (default: 3600 at smoke scale, none at default and paper scale)",
     )
     report.set_defaults(handler=_cmd_report)
 

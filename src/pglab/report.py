@@ -116,8 +116,18 @@ def _figures_written(folder: Path, seen: dict[Path, int]) -> list[str]:
     return written
 
 
+#: (per-cell, per-notebook) limits in seconds when none is given. Smoke scale (CI) guards against a hung
+#: notebook; default and paper builds train for as long as their protocol needs (a paper build takes hours,
+#: and a run killed mid-training is lost), so they have no limit.
+TIMEOUTS: dict[str, tuple[int | None, int | None]] = {
+    "smoke": (1800, 3600),
+    "default": (None, None),
+    "paper": (None, None),
+}
+
+
 def execute_notebook(
-    path: Path, scale: str, output: Path, cell_timeout: int, kernel: str = KERNEL_NAME
+    path: Path, scale: str, output: Path, cell_timeout: int | None, kernel: str = KERNEL_NAME
 ) -> None:
     """Run one notebook in this process (called in a subprocess by :func:`build`).
 
@@ -182,6 +192,8 @@ def execute_notebook(
             where = f"cell {failing} (`{head}`)"
         lines = re.sub(r"\x1b\[[0-9;]*m", "", str(err)).strip().splitlines()
         summary = next((line for line in reversed(lines) if line.strip()), type(err).__name__)
+        if isinstance(err, CellTimeoutError):
+            summary = f"it ran past the per-cell limit of {cell_timeout} s (--cell-timeout)"
         raise SystemExit(f"{path.name} failed in {where}: {summary}") from None
     nbformat.write(nb, output)
 
@@ -266,17 +278,21 @@ def build(
     scale: str = "default",
     only: list[str] | None = None,
     force: bool = False,
-    cell_timeout: int = 1800,
-    notebook_timeout: int = 3600,
+    cell_timeout: int | None = None,
+    notebook_timeout: int | None = None,
     quiet: bool = False,
 ) -> int:
     """Execute the notebooks that changed and write the site; return the number of failed notebooks.
+
+    ``cell_timeout`` / ``notebook_timeout`` (seconds) default to the scale's :data:`TIMEOUTS`.
 
     ``only`` limits execution to those notebooks; the report still lists every notebook, marking the
     others ``cached`` (up to date), ``stale`` (outputs from older code or another scale's run) or ``not built``.
     With nothing changed (every notebook matches the manifest, the site code too) nothing is written.
     """
     scale = validate_scale(scale)
+    cell_timeout = cell_timeout or TIMEOUTS[scale][0]
+    notebook_timeout = notebook_timeout or TIMEOUTS[scale][1]
     started = time.perf_counter()
     paths = discover()
     if only:
@@ -346,7 +362,7 @@ def build(
 
 
 def _execute(
-    run: NotebookRun, scale: str, cell_timeout: int, notebook_timeout: int, env, quiet: bool
+    run: NotebookRun, scale: str, cell_timeout: int | None, notebook_timeout: int | None, env, quiet: bool
 ) -> None:
     """Execute one notebook in a subprocess, setting its status, time and error."""
     if not quiet:
@@ -363,8 +379,7 @@ def _execute(
         scale,
         "--output",
         str(_executed_path(run.name, scale)),
-        "--cell-timeout",
-        str(cell_timeout),
+        *(["--cell-timeout", str(cell_timeout)] if cell_timeout else []),
     ]
     try:
         proc = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=notebook_timeout)
@@ -636,7 +651,7 @@ def main(argv: list[str] | None = None) -> int:
         return cli_main(["report", *argv])
     parser = argparse.ArgumentParser(prog="pglab report --execute-one")
     parser.add_argument("--scale", default=os.environ.get("PGLAB_SCALE", "default"))
-    parser.add_argument("--cell-timeout", type=int, default=1800)
+    parser.add_argument("--cell-timeout", type=int, default=None)
     parser.add_argument("--execute-one", type=Path, required=True)
     parser.add_argument("--output", type=Path)
     args = parser.parse_args(argv)
