@@ -27,11 +27,18 @@
 # %% tags=["parameters"]
 from pglab.experiment import scaled
 
-RUNS = scaled(
-    smoke=2, default=10, paper=10
-)  # runs per variant (seed 001: 1 to 3; the starter's multi-run: 10)
+RUNS = scaled(smoke=2, default=30, paper=30)  # runs per variant (seed 001: 1 to 3; 30 as seed 002's figures)
 EPISODES = scaled(smoke=30, default=1_000, paper=10_000)  # training episodes (seed 001: 1,000 and 10,000)
 AVG_WINDOW = scaled(smoke=10, default=100, paper=100)  # the figures' moving average (seed 001: 100 episodes)
+PLATEAU_AT = scaled(
+    smoke=(10, 30), default=(300, 700), paper=(300, 700)
+)  # seed 001 §5.1–5.2's plateau episodes
+CONTROL_AT = scaled(
+    smoke=20, default=500, paper=500
+)  # a control episode between them (b = 20: "steady progress")
+PLATEAU_REACH = scaled(
+    smoke=3, default=100, paper=100
+)  # "near episode e": a window centred within ± this of e
 WORKERS = scaled(smoke=1, default=None, paper=None)  # training processes (None: PGLAB_WORKERS or all cores)
 # Seed 001's numbers for this budget (reference lab_setups.md §1.6): mean training reward per variant, test returns
 REF_TRAIN = scaled(
@@ -53,6 +60,8 @@ from functools import partial
 import pandas as pd
 
 from pglab.algos.reinforce import ReinforceConfig
+from pglab.analysis.robot_learning_001 import plateau_profile, plateau_table
+from pglab.analysis.stability import deviation_from_median, return_noise
 from pglab.claims import (
     ClaimSpec,
     Comparison,
@@ -62,8 +71,8 @@ from pglab.claims import (
     verdict_of,
 )
 from pglab.notebook import markdown, start_notebook
-from pglab.plots import bar_chart, learning_curve, line_plot
-from pglab.stats import Equivalence, Ordering
+from pglab.plots import bar_chart, learning_curve, line_plot, strip_box
+from pglab.stats import Equivalence, Ordering, Threshold, final_performance
 from pglab.sweep import run_sweep
 
 nb = start_notebook("robot_learning_001")
@@ -124,9 +133,54 @@ ORDER_SPECS = [
     ),
 ]
 
+# %% [markdown]
+# ### Seed 001 §5.1–5.2: plateaus, and §5.3: "normalization stabilises training"
+# Seed 001 sees "plateaus (e.g., between episodes 300-700)" in the no-baseline average and "little plateaus
+# near the 300 episodes and near 700 episodes" in the otherwise "steady progress" of b = 20, each in one run.
+# Per run, on `AVG_WINDOW`-episode blocks (`pglab.analysis.robot_learning_001`): the local slope at episode c is
+# the change from the block before c to the block from c on, per episode; a **plateau near e** is a centre
+# within ±`PLATEAU_REACH` episodes of e whose local slope is at most `PLATEAU_FRACTION` of the run's overall
+# slope (first block to last block); a plateau **between** 300 and 700 is such a slope from the block at 300
+# to the block ending at 700. A run without overall progress has no plateau. "Shows a plateau" is read as
+# "more than half the runs show it" (seed 001 shows one run; the bar is this project's reading). Because noise
+# alone makes some window look flat, the b = 20 plateaus must also be more frequent near 300/700 than near
+# the control episode `CONTROL_AT` (paired by run).
+#
+# "Normalization stabilises training": standardized returns against none, within a run (reward **noise** and
+# relative noise, as above, paired by seed) and across runs (**spread**: each run's absolute deviation of its
+# final return, the mean of its last 10% of episodes, from its variant's median; unpaired, as spread belongs
+# to a variant; the bootstrap keeps the median fixed, so its interval is slightly too narrow).
+
+# %%
+PLATEAU_FRACTION = 0.25  # a plateau: progress at most a quarter of the run's average rate
+MOST_RUNS = Threshold(0.5, "more than half the runs (seed 001 shows one run; this project's bar)")
+FIRST, LAST = PLATEAU_AT
+NEAR = {e: f"b = 20 near {e}" for e in (FIRST, LAST, CONTROL_AT)}
+BOTH, BETWEEN = f"b = 20 near {FIRST}/{LAST}", f"no baseline {FIRST}–{LAST}"
+STABILITY_SPECS = [
+    spec("none_plateau_300_700", source="seed 001 §5.1", quantity="plateau", figure="plateau_profile",
+         statement=f"the no-baseline average plateaus between episodes {FIRST} and {LAST}",
+         parts=(Comparison(MOST_RUNS, BETWEEN),)),
+    spec("b20_plateaus_300_700", source="seed 001 §5.2", quantity="plateau", figure="plateau_profile",
+         statement=f"the b = 20 average has little plateaus near episodes {FIRST} and {LAST}",
+         parts=(Comparison(MOST_RUNS, NEAR[FIRST]), Comparison(MOST_RUNS, NEAR[LAST]))),
+    spec("b20_plateaus_located", source="seed 001 §5.2", quantity="plateau", figure="plateau_profile",
+         statement=f"... located there: more frequent near {FIRST}/{LAST} than near {CONTROL_AT} (steady progress)",
+         parts=(Comparison(PAIRED, BOTH, NEAR[CONTROL_AT]),)),
+    spec("normalized_less_noisy", source="seed 001 §5.3", quantity="noise", figure="normalization_noise",
+         statement="normalization stabilises training: a less noisy reward curve than no baseline",
+         parts=(Comparison(LOWER, "normalized", "no baseline"),)),
+    spec("normalized_less_noisy_relative", source="seed 001 §5.3", quantity="relative noise",
+         statement="... also relative to the reward level", parts=(Comparison(LOWER, "normalized", "no baseline"),)),
+    spec("normalized_smaller_spread", source="seed 001 §5.3", quantity="spread", figure="final_return_spread",
+         statement="normalization stabilises training: a smaller spread of final returns across runs",
+         parts=(Comparison(Ordering(higher_is_better=False), "normalized", "no baseline"),)),
+]  # fmt: skip
+
 # %%
 CLAIM_SPECS = [
     *ORDER_SPECS,
+    *STABILITY_SPECS,
     *(
         spec(
             f"train_mean_{SLUG[label]}",
@@ -206,10 +260,10 @@ learning_curve(
 # episodes) is reported too. Test return: mean of 100 deterministic (mean-action) episodes after training.
 
 # %%
-late = episodes[episodes["episode"] >= EPISODES // 2].assign(resid=lambda d: d["return"] - d["average"])
-per_run = late.groupby(["variant", "seed"]).agg(noise=("resid", "std"), late_mean=("return", "mean"))
-per_run["relative_noise"] = per_run["noise"] / per_run["late_mean"]
+per_run = return_noise(episodes, AVG_WINDOW).set_index(["variant", "seed"])
 per_run = per_run.join(episodes.groupby(["variant", "seed"])["return"].mean().rename("train_mean"))
+per_run["final_return"] = final_performance(episodes)
+per_run["spread"] = deviation_from_median(per_run["final_return"])
 per_run = per_run.join(sweep.scalars.set_index(["variant", "seed"])["test_mean_return"]).reset_index()
 table = (
     per_run.groupby("variant")[["train_mean", "test_mean_return", "noise", "relative_noise"]]
@@ -240,6 +294,64 @@ bar_chart(
 table
 
 # %% [markdown]
+# ## Does normalization stabilise training? (seed 001 §5.3)
+# Left: each run's reward noise (within-run volatility). Right: each run's final return (mean of its last 10%
+# of episodes); the width of a box is the spread across runs that `normalized_smaller_spread` decides.
+
+# %%
+for name, column, ylabel in (
+    ("normalization_noise", "noise", f"std around the {AVG_WINDOW}-episode average (2nd half)"),
+    ("final_return_spread", "final_return", "final return (mean of the last 10% of episodes)"),
+):
+    strip_box(
+        per_run,
+        out / name,
+        title=f"seed 001 §5.3: {column.replace('_', ' ')} per run, {RUNS} runs per variant",
+        x="variant",
+        y=column,
+        ylabel=ylabel,
+        order=ORDER,
+    )
+per_run.groupby("variant")[["noise", "relative_noise", "final_return", "spread"]].mean().loc[ORDER].round(3)
+
+# %% [markdown]
+# ## Plateaus near episodes 300 and 700 (seed 001 §5.1–5.2)
+# The fraction of runs whose local slope at each episode is at most `PLATEAU_FRACTION` of their overall slope
+# (the definition declared above). If the plateaus seed 001 saw were a property of the algorithm, the curve
+# would peak near the dashed lines; noise alone gives a flat profile.
+
+# %%
+plateau_args = dict(width=AVG_WINDOW, fraction=PLATEAU_FRACTION)
+profile = plateau_profile(episodes, **plateau_args)
+line_plot(
+    profile,
+    out / "plateau_profile",
+    title=f"seed 001 §5.1–5.2: runs in a plateau at each episode ({RUNS} runs per variant)",
+    x="episode",
+    y="plateau_fraction",
+    hue="variant",
+    xlabel=f"episode (centre of two {AVG_WINDOW}-episode blocks)",
+    ylabel=f"fraction of runs with slope ≤ {PLATEAU_FRACTION:g} × overall",
+    vlines=[(e, f"episode {e}") for e in PLATEAU_AT],
+    ylim=(0, 1),
+)
+plateaus = plateau_table(
+    episodes, near=(FIRST, LAST, CONTROL_AT), between=PLATEAU_AT, reach=PLATEAU_REACH, **plateau_args
+)
+plateaus.groupby("variant").mean(numeric_only=True).drop(columns="seed").loc[ORDER].round(3)
+
+# %%
+by_variant = plateaus.set_index(["variant", "seed"])
+b20 = by_variant.loc["b = 20"]
+plateau_values = pd.concat(
+    {
+        BETWEEN: by_variant.loc["no baseline", f"between_{FIRST}_{LAST}"],
+        **{label: b20[f"near_{e}"] for e, label in NEAR.items()},
+        BOTH: (b20[f"near_{FIRST}"] + b20[f"near_{LAST}"]) / 2,
+    }
+)
+
+# %% [markdown]
 # ## Claims
 # Every statement of seed 001 decided by its rule declared above, on the per-run values of the table.
 
@@ -250,9 +362,12 @@ quantities = {
     "relative noise": "relative_noise",
     "training mean": "train_mean",
     "test return": "test_mean_return",
+    "spread": "spread",
 }
 claims = nb.claims
-record(claims, CLAIM_SPECS, {q: per_run_values[column] for q, column in quantities.items()})
+record(
+    claims, CLAIM_SPECS, {"plateau": plateau_values} | {q: per_run_values[c] for q, c in quantities.items()}
+)
 nb.finish()
 claims
 
@@ -275,7 +390,13 @@ each). Seed 001's numbers are single runs, so "matches" is an equivalence within
 - Test returns against seed 001's: {", ".join(f"{label} {said('test_' + SLUG[label])}" for label in REF_TEST)}.
 - Both baselines test better than none: {said("test_baselines_beat_none")}.
 - "The baseline curve is less noisy": {said("baseline_less_noisy")}; relative to the reward level:
-  {said("baseline_less_noisy_relative")}."""
+  {said("baseline_less_noisy_relative")}.
+- Plateaus (seed 001 §5.1–5.2): no baseline between {FIRST} and {LAST} {said("none_plateau_300_700")}; b = 20
+  near {FIRST} and {LAST} {said("b20_plateaus_300_700")}, and more often there than near {CONTROL_AT}
+  {said("b20_plateaus_located")}.
+- "Normalization stabilises training" (§5.3): less noisy {said("normalized_less_noisy")}, relative to the
+  reward level {said("normalized_less_noisy_relative")}; smaller spread of final returns across runs
+  {said("normalized_smaller_spread")}."""
 )
 
 # %% [markdown]

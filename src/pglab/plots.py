@@ -425,3 +425,36 @@ def censored_bar_chart(
     png = save(fig, path, data)
     plt.close(fig)
     return png
+
+
+def strip_box(
+    df: pd.DataFrame,
+    path: str | os.PathLike,
+    *,
+    title: str,
+    x: str,
+    y: str,
+    ylabel: str,
+    order: Sequence[str] | None = None,
+    log: bool = False,
+) -> Path:
+    """One box per ``x`` category (median, quartiles, whiskers at 1.5 IQR) with every run drawn as a point, so
+    the spread across runs is visible, and n per category under its label."""
+    use_style()
+    order = [label for label in (order or dict.fromkeys(df[x])) if (df[x] == label).any()]
+    data = df[df[x].isin(order)][[x, y]]
+    counts = data[x].value_counts()
+    fig, ax = plt.subplots(figsize=(max(5, 1.2 * len(order)), 4.4))
+    sns.boxplot(data=data, x=x, y=y, order=order, ax=ax, color="white", showfliers=False, width=0.6)
+    sns.stripplot(data=data, x=x, y=y, order=order, hue=x, hue_order=order, ax=ax, size=4, alpha=0.7,
+                  jitter=0.2, legend=False)  # fmt: skip
+    ax.set_xticks(range(len(order)), [f"{label}\n(n = {counts[label]})" for label in order])
+    if log:
+        ax.set_yscale("log")
+    ax.set_xlabel("")
+    ax.set_ylabel(ylabel)
+    ax.set_title(title)
+    ax.tick_params(axis="x", rotation=20)
+    png = save(fig, path, data)
+    plt.close(fig)
+    return png
