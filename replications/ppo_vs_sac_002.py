@@ -66,14 +66,16 @@ from pglab.analysis.ppo_vs_sac_002 import (
     ACTOR_CRITIC_FAMILY,
     REINFORCE_FAMILY,
     best_average,
+    by_family,
     first_episodes,
     mean_return_within_steps,
     projected_env_steps,
     run_summary,
 )
+from pglab.analysis.stability import deviation_from_median, return_noise
 from pglab.claims import ClaimSpec, Comparison, claims_table, record, verdict_of
 from pglab.notebook import markdown, start_notebook
-from pglab.plots import bar_chart, learning_curve, scatter_ellipses
+from pglab.plots import bar_chart, learning_curve, scatter_ellipses, strip_box
 from pglab.stats import Equivalence, Ordering, Threshold, final_performance
 from pglab.sweep import run_sweep
 
@@ -134,7 +136,45 @@ SEED_001_CLAIMS = [
               "test return at 50k SAC steps", (Comparison(Equivalence(27.0, "the lab's ± 27"), SAC, target=495.0),)),
 ]  # fmt: skip
 PGLAB_MARGIN = Equivalence(50.0, "±10% of the 500-step maximum (this project's tolerance; SB3 gives no ±)")
-claims_table(SEED_002_CLAIMS + SEED_001_CLAIMS)
+
+# %% [markdown]
+# ### Stability: seed 002 Fig. 3 and §3, seed 001 §5.4
+# Seed 002 says its Fig. 3 shows the actor-critic family's "lower variance", that SAC "is less stable" while
+# PPO "has a smooth convergence", and that REINFORCE "suffers from extreme instabilities at training time";
+# seed 001 says the opposite of PPO: its path "is not linear as the SAC", with "its own spikes and decreases".
+# Two measures per run, declared here (`pglab.analysis.stability`, the same as robot_learning_001's):
+# - **noise** (within-run volatility): std of the training returns around their trailing `CURVE_WINDOW`-episode
+#   average over the second half of the run: how much the curve jumps around its current level, with the
+#   learning trend removed (a plain std of the returns would count steady learning as instability);
+# - **spread** (across runs): each run's absolute deviation of its final return (mean of its last 10% of
+#   episodes, `pglab.stats.final_performance`) from the median of its arm: the mean over an arm is its mean
+#   absolute deviation, robust to one outlying run (the bootstrap keeps the median fixed: a slightly too
+#   narrow interval).
+# Fig. 3 pools a family's runs (one ellipse per family), so the family claims pool them too: actor-critic =
+# SB3 PPO + SAC, REINFORCE = its five variants, spread around the family's median. All unpaired. SAC has
+# `SAC_RUNS` runs: its comparisons are likely inconclusive, and that is the result at this n. Both measures are
+# in return units; a run stuck near a low return has a low noise too, which the discussion weighs.
+
+# %%
+CALMER = Ordering(higher_is_better=False)
+AC, RF = ACTOR_CRITIC_FAMILY, REINFORCE_FAMILY
+STABILITY_CLAIMS = [
+    ClaimSpec("ac_family_lower_spread", "seed 002 Fig. 3", "the actor-critic family (PPO, SAC) has a lower spread "
+              "of final returns across runs than the REINFORCE family", "family spread", (Comparison(CALMER, AC, RF),),
+              figure="fig3_final_return_spread"),
+    ClaimSpec("ac_family_less_noisy", "seed 002 Fig. 3, §3", "... and less noisy training curves (REINFORCE "
+              "'suffers from extreme instabilities at training time')", "family noise", (Comparison(CALMER, AC, RF),),
+              figure="fig3_noise"),
+    ClaimSpec("sac_less_stable_noise", "seed 002 §3", "SAC is less stable than PPO (PPO has a smooth "
+              "convergence): SAC's training curve is noisier", "noise", (Comparison(UNPAIRED, SAC, SB3_PPO),),
+              figure="fig3_noise"),
+    ClaimSpec("sac_less_stable_spread", "seed 002 §3", "... and SAC's final returns spread more across runs",
+              "spread", (Comparison(UNPAIRED, SAC, SB3_PPO),), figure="fig3_final_return_spread"),
+    ClaimSpec("ppo_spikier_001", "seed 001 §5.4 (text)", "PPO's path 'is not linear as the SAC', with 'its own "
+              "spikes and decreases': PPO's training curve is noisier than SAC's", "noise",
+              (Comparison(UNPAIRED, SB3_PPO, SAC),), figure="fig3_noise"),
+]  # fmt: skip
+claims_table(SEED_002_CLAIMS + SEED_001_CLAIMS + STABILITY_CLAIMS)
 
 # %% [markdown]
 # ## Runs
@@ -292,6 +332,32 @@ with plt.rc_context({"legend.loc": (1.02, 0.0)}):  # legend beside the axes: ins
 fig3.groupby("algorithm")[["best_average_return", "episodes_to_best"]].mean().reindex(ORDER[:-1]).round(1)
 
 # %% [markdown]
+# ## Seed 002 Fig. 3: stability within and across runs
+# Left: each run's noise (the within-run volatility declared above); right: each run's final return, whose
+# spread across runs the spread claims decide. Every run is a point.
+
+# %%
+noise = return_noise(episodes, CURVE_WINDOW, by=("algorithm", "seed"))
+stability = noise.merge(
+    final_performance(episodes, by=("algorithm", "seed")).rename("final_return").reset_index()
+)
+seed002_order = ORDER[:-1]
+for name, column, ylabel in (
+    ("fig3_noise", "noise", f"std around the {CURVE_WINDOW}-episode average (2nd half)"),
+    ("fig3_final_return_spread", "final_return", "final return (mean of the last 10% of episodes)"),
+):
+    strip_box(
+        stability,
+        out / name,
+        title=f"seed 002 Fig. 3, stability: {column.replace('_', ' ')} per run\n({budgets})",
+        x="algorithm",
+        y=column,
+        ylabel=ylabel,
+        order=seed002_order,
+    )
+stability.groupby("algorithm")[["noise", "final_return"]].agg(["mean", "std"]).reindex(seed002_order).round(2)
+
+# %% [markdown]
 # ## Seed 001 Figs. 6–7: reward histories of PPO and SAC
 
 # %%
@@ -373,7 +439,13 @@ log_cost = pd.concat(  # log10 s per env step; the SAC arm divided by the lab's 
         SAC_SCALED: np.log10(by_run.loc[SAC, "s_per_env_step"] / SAC_PPO_RATIO),
     }
 )
+family_of = {**{rf: RF for rf in RF_NAMES}, SB3_PPO: AC, SAC: AC}
+per_algorithm = stability.set_index(["algorithm", "seed"])
 per_run = {
+    "family spread": deviation_from_median(by_family(per_algorithm["final_return"], family_of)),
+    "family noise": by_family(per_algorithm["noise"], family_of),
+    "noise": per_algorithm["noise"],
+    "spread": deviation_from_median(per_algorithm["final_return"]),
     "test return": test,
     "protocol time": protocol_time,
     "test return | time": pd.concat([test, protocol_time.rename(lambda a: f"{a} time", level=0)]),
@@ -386,7 +458,7 @@ per_run = {
 
 # %%
 claims = nb.claims
-record(claims, SEED_002_CLAIMS + SEED_001_CLAIMS, per_run)
+record(claims, SEED_002_CLAIMS + SEED_001_CLAIMS + STABILITY_CLAIMS, per_run)
 ppo_final = final_performance(
     episodes[episodes["algorithm"].isin([SB3_PPO, PGLAB_PPO])], by=("algorithm", "seed")
 )

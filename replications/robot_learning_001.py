@@ -338,7 +338,9 @@ line_plot(
 plateaus = plateau_table(
     episodes, near=(FIRST, LAST, CONTROL_AT), between=PLATEAU_AT, reach=PLATEAU_REACH, **plateau_args
 )
-plateaus.groupby("variant").mean(numeric_only=True).drop(columns="seed").loc[ORDER].round(3)
+plateaus["progress"] = (plateaus["overall_slope"] > 0).astype(float)  # runs with overall progress
+plateau_means = plateaus.groupby("variant").mean(numeric_only=True).drop(columns="seed").loc[ORDER]
+plateau_means.round(3)
 
 # %%
 by_variant = plateaus.set_index(["variant", "seed"])
@@ -391,9 +393,12 @@ each). Seed 001's numbers are single runs, so "matches" is an equivalence within
 - Both baselines test better than none: {said("test_baselines_beat_none")}.
 - "The baseline curve is less noisy": {said("baseline_less_noisy")}; relative to the reward level:
   {said("baseline_less_noisy_relative")}.
-- Plateaus (seed 001 §5.1–5.2): no baseline between {FIRST} and {LAST} {said("none_plateau_300_700")}; b = 20
-  near {FIRST} and {LAST} {said("b20_plateaus_300_700")}, and more often there than near {CONTROL_AT}
-  {said("b20_plateaus_located")}.
+- Plateaus (seed 001 §5.1–5.2): no baseline between {FIRST} and {LAST} {said("none_plateau_300_700")};
+  {plateau_means.loc["no baseline", "progress"]:.0%} of its runs make any overall progress (mean overall slope
+  {plateau_means.loc["no baseline", "overall_slope"]:.3f} per episode), and a run without progress has no
+  plateau by the reading declared above. b = 20 near {FIRST} and {LAST} {said("b20_plateaus_300_700")};
+  more often there than near the control episode {CONTROL_AT} {said("b20_plateaus_located")} (the profile
+  figure shows how often windows this flat occur anywhere in a run).
 - "Normalization stabilises training" (§5.3): less noisy {said("normalized_less_noisy")}, relative to the
   reward level {said("normalized_less_noisy_relative")}; smaller spread of final returns across runs
   {said("normalized_smaller_spread")}."""

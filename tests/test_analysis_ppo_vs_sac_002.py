@@ -100,3 +100,21 @@ def test_mean_return_within_steps_keeps_the_episodes_that_end_in_the_budget():
     assert out.loc[("a", 0)] == 45.0 and out.loc[("b", 1)] == 55.0
     with pytest.raises(ValueError, match=r"run \('a', seed 0\) ends no episode within 50 steps"):
         mean_return_within_steps(episodes, 50)
+
+
+def test_by_family_pools_the_runs_of_each_family():
+    from pglab.analysis.ppo_vs_sac_002 import by_family
+
+    values = pd.Series(
+        [1.0, 2.0, 3.0, 4.0, 9.0],
+        index=pd.MultiIndex.from_tuples([("ppo", 0), ("ppo", 1), ("sac", 0), ("rf", 0), ("other", 0)]),
+    )
+    out = by_family(values, {"ppo": "ac", "sac": "ac", "rf": "reinforce"})
+    assert out.to_dict() == {
+        ("ac", "ppo/0"): 1.0,
+        ("ac", "ppo/1"): 2.0,
+        ("ac", "sac/0"): 3.0,
+        ("reinforce", "rf/0"): 4.0,
+    }
+    with pytest.raises(ValueError, match=r"no runs of \['td3'\]"):
+        by_family(values, {"td3": "ac"})

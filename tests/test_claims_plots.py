@@ -215,3 +215,16 @@ def test_censored_medians_count_failures_at_their_budget(tmp_path):
     assert pd.read_csv(tmp_path / "c.csv")["median"].tolist() == [30.0, 50.0]
     with pytest.raises(ValueError, match="column 'missing'"):
         censored_medians(df, x="algo", y="missing", reached="reached", budget="budget")
+
+
+def test_strip_box_keeps_every_run_of_the_ordered_categories(tmp_path):
+    from pglab.plots import strip_box
+
+    df = pd.DataFrame({"algo": ["a", "a", "a", "b", "b", "c"], "noise": [1.0, 2.0, 4.0, 0.5, 0.5, 9.0]})
+    png = strip_box(
+        df, tmp_path / "strip", title="t", x="algo", y="noise", ylabel="std", order=["b", "a", "z"]
+    )
+    assert png.is_file() and png.stat().st_size > 1000
+    data = pd.read_csv(tmp_path / "strip.csv")
+    # one row per run of the listed categories; "c" is not asked for and "z" has no runs
+    assert sorted(data["noise"]) == [0.5, 0.5, 1.0, 2.0, 4.0] and set(data["algo"]) == {"a", "b"}

@@ -445,9 +445,13 @@ def strip_box(
     data = df[df[x].isin(order)][[x, y]]
     counts = data[x].value_counts()
     fig, ax = plt.subplots(figsize=(max(5, 1.2 * len(order)), 4.4))
-    sns.boxplot(data=data, x=x, y=y, order=order, ax=ax, color="white", showfliers=False, width=0.6)
-    sns.stripplot(data=data, x=x, y=y, order=order, hue=x, hue_order=order, ax=ax, size=4, alpha=0.7,
-                  jitter=0.2, legend=False)  # fmt: skip
+    groups = [data.loc[data[x] == label, y].to_numpy(dtype=float) for label in order]
+    ax.boxplot(
+        groups, positions=range(len(order)), widths=0.6, showfliers=False, medianprops={"color": "black"}
+    )
+    sns.stripplot(
+        data=data, x=x, y=y, order=order, hue=x, hue_order=order, ax=ax, size=4, alpha=0.7, legend=False
+    )
     ax.set_xticks(range(len(order)), [f"{label}\n(n = {counts[label]})" for label in order])
     if log:
         ax.set_yscale("log")

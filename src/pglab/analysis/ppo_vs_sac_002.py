@@ -157,3 +157,24 @@ def mean_return_within_steps(episodes: pd.DataFrame, steps: int) -> pd.Series:
             )
         values[(variant, seed)] = float(inside["return"].mean())
     return pd.Series(values).rename_axis(RUN_KEYS)
+
+
+def by_family(values: pd.Series, family: dict[str, str]) -> pd.Series:
+    """Per-run values indexed by (algorithm, seed), re-indexed by (family, "algorithm/seed"): the runs of a
+    family's algorithms pooled into one arm, as seed 002's Fig. 3 pools them (one ellipse per family).
+    Algorithms without a family are dropped."""
+    if not isinstance(values, pd.Series) or values.index.nlevels != 2:
+        raise TypeError(
+            f"by_family: values must be a Series indexed by (algorithm, seed), got {type(values).__name__}"
+        )
+    unknown = set(family) - set(values.index.get_level_values(0))
+    if unknown:
+        raise ValueError(
+            f"by_family: no runs of {sorted(unknown)}; have {sorted(set(values.index.get_level_values(0)))}"
+        )
+    kept = values[values.index.get_level_values(0).isin(list(family))]
+    index = pd.MultiIndex.from_tuples(
+        [(family[algorithm], f"{algorithm}/{seed}") for algorithm, seed in kept.index],
+        names=["family", "run"],
+    )
+    return pd.Series(kept.to_numpy(), index=index, name=values.name)
