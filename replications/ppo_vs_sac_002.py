@@ -508,6 +508,7 @@ def said(claim_id: str) -> str:
 
 
 ms = summary["ms_per_step"]
+calm = stability.groupby("algorithm")[["noise"]].mean()
 rf_protocol = summary.loc[RF_NAMES, "protocol_s"]
 markdown(
     f"""Budgets of this build: REINFORCE {RF_RUNS} runs × {RF_EPISODES:,} episodes per variant, PPO
@@ -528,6 +529,14 @@ PPO {summary.loc[SB3_PPO, "protocol_s"]:.1f} s and SAC {summary.loc[SAC, "protoc
 methods take a fraction of REINFORCE's time" is {said("ac_fraction_of_time")}; seed 002's ordering reflects
 REINFORCE trained one run at a time through torch autograd. PPO as the best compromise (reward above
 REINFORCE, time below SAC): {said("ppo_best_compromise")}.
+
+**Stability** (noise: std around the {CURVE_WINDOW}-episode average, 2nd half; spread: mean absolute
+deviation of final returns from the median). Mean noise: SB3 PPO {calm.loc[SB3_PPO, "noise"]:.1f}, SAC
+{calm.loc[SAC, "noise"]:.1f}, REINFORCE variants {calm.loc[RF_NAMES, "noise"].min():.1f}–{calm.loc[RF_NAMES, "noise"].max():.1f}.
+The actor-critic family spreads less across runs ({said("ac_family_lower_spread")}) and is less noisy
+({said("ac_family_less_noisy")}). Seed 002's "SAC is less stable than PPO": noisier
+{said("sac_less_stable_noise")}, wider spread {said("sac_less_stable_spread")}; seed 001's opposite reading
+("PPO has its own spikes and decreases"): {said("ppo_spikier_001")}.
 
 **pglab's PPO** against SB3's at identical hyperparameters: {said("pglab_ppo_matches_sb3")}, and
 {summary.loc[SB3_PPO, "train_s"] / summary.loc[PGLAB_PPO, "train_s"]:.1f}× faster per run
