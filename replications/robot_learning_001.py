@@ -22,7 +22,9 @@
 # The algorithm is the lab's REINFORCE (`pglab.algos.reinforce.ReinforceConfig`: Gaussian policy with fixed
 # variance 5, 4-64-1 ReLU mean network, Adam lr 5e-3, γ = 0.98, one update per episode), trained with the
 # starter's 1,000 episodes at default scale and seed 001's longer 10,000-episode runs at paper scale. Seed 001
-# shows one run per variant; here several seeds are trained so that the comparison has error bars.
+# shows one run per variant; here several seeds are trained so that the comparison has error bars. Beside
+# the figures' numbers, the notebook decides what seed 001's text reads off them: the plateaus near episodes
+# 300 and 700 (§5.1–5.2) and "normalization stabilises training" (§5.3).
 
 # %% tags=["parameters"]
 from pglab.experiment import scaled
