@@ -56,6 +56,14 @@ CONTROL_RUNS = scaled(smoke=2, default=10, paper=30)  # Mountain Car / Pendulum 
 FAILED_RUNS = scaled(smoke=1, default=3, paper=10)  # runs of the Pendulum variants that failed in tuning
 MC_EPISODES = scaled(smoke=2, default=50, paper=1_000)  # behaviour episodes (<= 5000 steps each) per run
 MC_EVAL_EVERY = scaled(smoke=1, default=5, paper=100)  # deck: evaluate every 100 episodes (paper scale)
+GRID_ALPHAS = tuple(10 ** (k / 2) for k in range(-6, -1))  # 0.001 … 0.1, factor √10 apart
+GRID_BETAS = tuple(10 ** (k / 2) for k in range(-8, -3))  # 0.0001 … 0.01
+MC_ALPHAS = scaled(smoke=GRID_ALPHAS[2:4], default=GRID_ALPHAS, paper=GRID_ALPHAS)  # GAC(0.9) critic grid,
+MC_BETAS = scaled(
+    smoke=GRID_BETAS[2:4], default=GRID_BETAS, paper=GRID_BETAS
+)  # centred on seeds 0–1's choice
+TUNING_SEED0 = 10_000  # tuning seeds 10,000, 10,001, ...: disjoint from every evaluation seed (100 on)
+TUNING_RUNS = scaled(smoke=1, default=3, paper=5)  # tuning runs per grid cell
 PENDULUM_EPISODES = scaled(smoke=4, default=2_000, paper=2_000)  # 200-step behaviour episodes per run
 PENDULUM_EVAL_EVERY = scaled(smoke=2, default=100, paper=100)
 LAMBDA_GRID = scaled(
@@ -123,6 +131,30 @@ CONTROL_SEEDS = list(range(SEED0, SEED0 + CONTROL_RUNS))
 # **Seeds.** The step sizes of Mountain Car were chosen on seeds 0–1 (15-episode sweeps, documented in
 # `pglab.algos.offpolicy.control`), those of Pendulum and the Imani example on single runs at low seeds, the
 # corridor's come from the reference notes; every run below uses seeds from 100 on, disjoint from all of them.
+#
+# **"λ = 1 − ε for less variance"** (the deck: "in practice, choose λ = 1 − ε for less variance but
+# (potential) bias"). λ = 1 itself cannot be run online (its importance-sampling products absorb most runs at
+# p ∈ {0, 1}, reference §3.7), so the claim is tested in the form the stored corridor grid allows: backing off
+# from λ = 1 lowers the variance, i.e. the largest λ run (0.95) varies more than a clearly smaller one. The
+# measure, fixed here before it is computed: a run's *within-run volatility*, the mean absolute change of
+# Pr(right) between consecutive snapshots (every `CORRIDOR_TRACE_EVERY` behaviour steps) over the second half
+# of the run, where λ ≥ 0.8 have settled near their fixed points. It is the noise of the actor's updates acting
+# on the policy, which is what a longer trace with more importance ratios inflates. The partner is λ = 0.8,
+# not λ = 0: λ = 0 and 0.5 are driven towards p = 1, where the softmax gradient p(1 − p) vanishes and any run
+# looks calm whatever its update noise; λ = 0.8's fixed point (0.64, exact harness) is the nearest to
+# λ = 0.95's (0.60), so the two have almost the same p(1 − p). Rule: Ordering of the mean volatility,
+# GAC(0.95) above GAC(0.8), bootstrap over runs (unpaired). The spread across runs (standard deviation of
+# each run's final Pr(right)) and all five λ are shown beside it, not decided: the spread mixes update noise
+# with absorption and with each λ's bias.
+#
+# **Mountain Car GAC(0.9) step sizes.** The seeds-0–1 choice (α = 0.01, β = 0.001) is kept and shown as
+# "step sizes from seeds 0–1". A new grid on tuning seeds 10,000 on (`TUNING_RUNS` per cell, disjoint from
+# the evaluation seeds 100 on), at this scale's episode budget: α ∈ {0.001, 0.0032, 0.01, 0.032, 0.1} ×
+# β ∈ {0.0001, 0.00032, 0.001, 0.0032, 0.01} (factor √10 apart, a factor 100 in each, centred on the old
+# choice), every cell shown. Rule, fixed before the grid ran: the chosen cell has the lowest median over its
+# tuning runs of the claim's own per-run value (steps to goal, mean of the last 10% of evaluations); ties
+# go to the lowest median of the run's mean over all its evaluations, then to the smaller α, then the smaller
+# β. That cell alone is then run on the evaluation seeds and decides `mc_learns_gac_0.9`.
 
 # %%
 PLAIN_06 = Equivalence(0.05, "the deck's '≈ 0.6' to its one decimal: [0.55, 0.65]", statistic="mean")
@@ -153,6 +185,9 @@ PLANNED = {  # id: (source, statement, rule or rules)
     "mc_behaviour_rarely_reaches_goal": ("seed 000 (Mountain Car: uniform-random behaviour needs > 5000 steps)",
         "the uniform-random behaviour policy reaches the goal within 5000 steps in fewer than half its episodes",
         Threshold(0.5, "deck: a uniform-random episode needs more than 5000 steps", above=False)),
+    "corridor_variance_lambda": ("seed 000 ('in practice, choose λ = 1 − ε for less variance but (potential)"
+        " bias')", "GAC(λ)'s Pr(right) varies more within a run as λ nears 1: GAC(λ = 0.95) is more volatile"
+        " than GAC(λ = 0.8) (so λ = 1 − ε lowers the variance)", Ordering()),
     **{f"mc_learns_{tag}": ("seed 000 (Mountain Car example); reference §5 F5",
         f"the target policy of {label} learned from uniform-random data reaches the goal within 200 steps",
         Threshold(200, "MountainCar-v0's 200-step episode limit (gymnasium)", above=False))

@@ -13,7 +13,7 @@ import functools
 import math
 import os
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import matplotlib.pyplot as plt
@@ -32,7 +32,7 @@ from pglab.mdp import (
     uniform_policy,
 )
 from pglab.plots import PALETTE, save, use_style
-from pglab.stats import final_performance
+from pglab.stats import confidence_interval, final_performance, runs_of
 
 KINDS = {"gac": "GAC(λ)", "offpac": "Off-PAC(λ) (Degris)"}
 """Labels of the two actor traces (``variant`` argument of :func:`pglab.envs.corridor.corridor_fixed_points`)."""
@@ -497,5 +497,166 @@ def fixed_point_figure(
         ignore_index=True,
     )
     png = save(fig, path, data)
+    plt.close(fig)
+    return png
+
+
+# --------------------------------------------------------------------------------------------------
+# Variance against lambda (the deck's "lambda = 1 - eps for less variance")
+# --------------------------------------------------------------------------------------------------
+
+
+def within_run_volatility(
+    frame: pd.DataFrame,
+    value: str,
+    x: str,
+    start_fraction: float = 0.5,
+    by: Sequence[str] = ("variant", "seed"),
+) -> pd.Series:
+    """Per run: the mean absolute change of ``value`` between consecutive rows (ordered by ``x``) over the
+    last ``1 - start_fraction`` of its rows (rows ``floor(n * start_fraction)`` on), indexed by ``by``.
+
+    A measure of how much one run moves around once it has had time to settle (the noise of its updates),
+    as opposed to the spread across runs of where they end.
+    """
+    if not 0 <= start_fraction < 1:
+        raise ValueError(f"start_fraction must be in [0, 1), got {start_fraction!r}")
+
+    def volatility(group: pd.DataFrame) -> float:
+        values = group.sort_values(x)[value].to_numpy(dtype=float)
+        tail = values[math.floor(len(values) * start_fraction) :]
+        if len(tail) < 2:
+            raise ValueError(f"within_run_volatility: a run has {len(tail)} rows in its tail, needs >= 2")
+        return float(np.abs(np.diff(tail)).mean())
+
+    return frame.groupby(list(by))[[x, value]].apply(volatility)
+
+
+def _std(values: np.ndarray, axis: int = -1) -> np.ndarray:
+    return np.std(values, axis=axis, ddof=1)
+
+
+def variance_by_lambda(volatility: pd.Series, final: pd.Series, lam_of: Mapping[str, float]) -> pd.DataFrame:
+    """One row per variant of ``lam_of`` (label -> lambda): the mean within-run volatility over runs and the
+    standard deviation over runs (ddof = 1) of the final values, each with its 95% bootstrap interval over
+    runs (:func:`pglab.stats.confidence_interval`). Both Series are indexed by (variant, seed)."""
+    rows = []
+    for variant, lam in lam_of.items():
+        vol, fin = runs_of(volatility, variant), runs_of(final, variant)
+        vol_ci = confidence_interval((vol,), lambda v, axis=-1: np.mean(v, axis=axis))
+        std_ci = confidence_interval((fin,), _std)
+        rows.append(
+            {
+                "variant": variant,
+                "lambda": lam,
+                "runs": len(vol),
+                "volatility": float(vol.mean()),
+                "volatility_low": vol_ci[0] if vol_ci else math.nan,
+                "volatility_high": vol_ci[1] if vol_ci else math.nan,
+                "spread": float(_std(fin)),
+                "spread_low": std_ci[0] if std_ci else math.nan,
+                "spread_high": std_ci[1] if std_ci else math.nan,
+            }
+        )
+    return pd.DataFrame(rows)
+
+
+def variance_figure(
+    table: pd.DataFrame, path: str | os.PathLike, *, title: str, volatility_label: str
+) -> Path:
+    """Two panels against lambda from :func:`variance_by_lambda`: (a) the mean within-run volatility and
+    (b) the spread over runs of the final value, each with its 95% bootstrap interval over runs."""
+    use_style()
+    fig, axes = plt.subplots(1, 2, figsize=(12.4, 4.6))
+    color = sns.color_palette(PALETTE, 1)[0]
+    n = int(table["runs"].min())
+    for ax, column, ylabel, panel in (
+        (axes[0], "volatility", volatility_label, "(a) within a run"),
+        (axes[1], "spread", "std over runs of the final Pr(right)", "(b) across runs"),
+    ):
+        err = np.vstack([table[column] - table[f"{column}_low"], table[f"{column}_high"] - table[column]])
+        ax.errorbar(
+            table["lambda"],
+            table[column],
+            yerr=err,
+            fmt="o-",
+            color=color,
+            capsize=3,
+            label=f"GAC(λ), n = {n}",
+        )
+        ax.set_xlabel("λ")
+        ax.set_ylabel(ylabel)
+        ax.set_title(f"{panel} (mean or std over runs, 95% bootstrap interval)", fontsize="medium")
+        ax.legend(fontsize="small")
+    fig.suptitle(title)
+    fig.tight_layout()
+    png = save(fig, path, table)
+    plt.close(fig)
+    return png
+
+
+# --------------------------------------------------------------------------------------------------
+# Mountain Car step-size grid
+# --------------------------------------------------------------------------------------------------
+
+
+def step_size_label(alpha: float, beta: float) -> str:
+    """The variant label of one grid cell."""
+    return f"α={alpha:.3g}, β={beta:.3g}"
+
+
+def step_size_grid(base, alphas: Sequence[float], betas: Sequence[float]) -> dict:
+    """Copies of the config ``base`` with every (alpha, beta) pair, keyed by :func:`step_size_label`
+    (alphas outer, betas inner); nothing else changes."""
+    return {step_size_label(a, b): replace(base, alpha=a, beta=b) for a in alphas for b in betas}
+
+
+def grid_table(per_run: pd.Series, configs: Mapping[str, object]) -> pd.DataFrame:
+    """One row per grid cell: alpha, beta, runs, the median over runs of ``per_run`` (indexed by
+    (variant, seed)) and every run's value (``run_values``, ordered by seed)."""
+    rows = []
+    for label, config in configs.items():
+        values = runs_of(per_run, label)
+        rows.append(
+            {
+                "variant": label,
+                "alpha": config.alpha,
+                "beta": config.beta,
+                "runs": len(values),
+                "median": float(np.median(values)),
+                "run_values": ", ".join(f"{v:.0f}" for v in values),
+            }
+        )
+    return pd.DataFrame(rows)
+
+
+def best_cell(table: pd.DataFrame, tie_break: pd.Series | None = None) -> str:
+    """The variant of the grid cell with the lowest ``median``; ties go to the lowest ``tie_break`` (a value
+    per variant, e.g. the median over runs of the whole learning curve's mean), then to the first row."""
+    order = table.assign(tie=0.0 if tie_break is None else table["variant"].map(tie_break))
+    order = order.reset_index(drop=True).reset_index()
+    return str(order.sort_values(["median", "tie", "index"]).iloc[0]["variant"])
+
+
+def grid_heatmap(table: pd.DataFrame, path: str | os.PathLike, *, title: str, value_label: str) -> Path:
+    """Heat map of ``median`` over the (alpha, beta) grid of :func:`grid_table`, every cell annotated."""
+    use_style()
+    wide = table.pivot(index="alpha", columns="beta", values="median").sort_index(ascending=False)
+    fig, ax = plt.subplots(figsize=(7.2, 5.4))
+    sns.heatmap(
+        wide,
+        annot=True,
+        fmt=".0f",
+        cmap="viridis_r",
+        ax=ax,
+        cbar_kws={"label": value_label},
+        xticklabels=[f"{b:.3g}" for b in wide.columns],
+        yticklabels=[f"{a:.3g}" for a in wide.index],
+    )
+    ax.set_xlabel("actor step size β (before division by the active features)")
+    ax.set_ylabel("critic step size α (before division)")
+    ax.set_title(title, fontsize="medium")
+    fig.tight_layout()
+    png = save(fig, path, table)
     plt.close(fig)
     return png
