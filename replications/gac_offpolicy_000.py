@@ -36,8 +36,7 @@
 # %% tags=["parameters"]
 from pglab.experiment import scaled
 
-N_RUNS = scaled(smoke=4, default=20, paper=30)  # runs per corridor / Imani variant (reference §5: >= 30;
-# default 20 to fit the 2-core budget)
+N_RUNS = scaled(smoke=4, default=20, paper=30)  # runs per corridor / Imani variant (reference §5: >= 30)
 WORKERS = scaled(smoke=1, default=None, paper=None)  # sweep processes (None: PGLAB_WORKERS or all cores);
 # smoke runs are too small to pay for starting worker processes
 CORRIDOR_STEPS = scaled(smoke=10_000, default=1_000_000, paper=20_000_000)  # behaviour steps per run
@@ -56,14 +55,10 @@ CONTROL_RUNS = scaled(smoke=2, default=10, paper=30)  # Mountain Car / Pendulum 
 FAILED_RUNS = scaled(smoke=1, default=3, paper=10)  # runs of the Pendulum variants that failed in tuning
 MC_EPISODES = scaled(smoke=2, default=50, paper=1_000)  # behaviour episodes (<= 5000 steps each) per run
 MC_EVAL_EVERY = scaled(smoke=1, default=5, paper=100)  # deck: evaluate every 100 episodes (paper scale)
-GRID_ALPHAS = tuple(10 ** (k / 2) for k in range(-6, -1))  # 0.001 … 0.1, factor √10 apart
-GRID_BETAS = tuple(10 ** (k / 2) for k in range(-8, -3))  # 0.0001 … 0.01
-MC_ALPHAS = scaled(smoke=GRID_ALPHAS[2:4], default=GRID_ALPHAS, paper=GRID_ALPHAS)  # GAC(0.9) critic grid,
-MC_BETAS = scaled(
-    smoke=GRID_BETAS[2:4], default=GRID_BETAS, paper=GRID_BETAS
-)  # centred on seeds 0–1's choice
-TUNING_SEED0 = 10_000  # tuning seeds 10,000, 10,001, ...: disjoint from every evaluation seed (100 on)
-TUNING_RUNS = scaled(smoke=1, default=3, paper=5)  # tuning runs per grid cell
+MC_GRID = tuple(10 ** (k / 2) for k in range(-8, -1))  # 0.0001 … 0.1, factor √10 apart; GAC(0.9)'s grid:
+MC_ALPHAS = scaled(smoke=MC_GRID[4:6], default=MC_GRID[2:], paper=MC_GRID[2:])  # critic, centred on 0.01
+MC_BETAS = scaled(smoke=MC_GRID[2:4], default=MC_GRID[:5], paper=MC_GRID[:5])  # actor, centred on 0.001
+TUNING_RUNS = scaled(smoke=1, default=3, paper=5)  # runs per grid cell, seeds 10,000 on
 PENDULUM_EPISODES = scaled(smoke=4, default=2_000, paper=2_000)  # 200-step behaviour episodes per run
 PENDULUM_EVAL_EVERY = scaled(smoke=2, default=100, paper=100)
 LAMBDA_GRID = scaled(
@@ -342,6 +337,32 @@ display(bias.round(6))
 print("log-log slope of the bias for ε <= 0.05:", {g: round(s, 3) for g, s in slopes.items()})
 
 # %% [markdown]
+# ## F7: the variance of GAC(λ) against λ on the corridor (the deck's "λ = 1 − ε for less variance")
+# From the F1 runs (nothing new is trained). (a) Within a run: the mean absolute change of Pr(right) between
+# consecutive snapshots over the second half of the run (the measure declared above); (b) across runs: the
+# standard deviation over runs of each run's final Pr(right) (mean of its last 10% of snapshots). Both with
+# 95% bootstrap intervals over runs. λ = 0 and 0.5 sit near p = 1, where the softmax gradient vanishes, so
+# their low values are partly saturation (see the declaration above).
+
+# %%
+from pglab.analysis.gac_offpolicy_000 import variance_by_lambda, variance_figure, within_run_volatility
+
+VOLATILITY_START = 0.5  # the second half of each run's snapshots (declared above)
+corridor_runs = tail_means(
+    pr_right, "pr_right", "env_steps"
+)  # per run: mean Pr(right), last 10% of snapshots
+volatility = within_run_volatility(pr_right, "pr_right", "env_steps", start_fraction=VOLATILITY_START)
+gac_lams = {f"GAC(λ={lam:g})": lam for lam in CORRIDOR_LAMBDAS}
+variance_table = variance_by_lambda(volatility, corridor_runs, gac_lams)
+variance_figure(
+    variance_table,
+    out / "f7_corridor_variance",
+    title="seed 000 ('λ = 1 − ε for less variance'): variance of GAC(λ)'s Pr(right) on the short corridor",
+    volatility_label=f"mean |Δ Pr(right)| per {CORRIDOR_TRACE_EVERY:,} steps\n(second half of a run)",
+)
+display(variance_table.round(5))
+
+# %% [markdown]
 # ## F3: θ→2θ (two states, φ = 1 and 2, γ = 0.9)
 # Action a1 (→ s2, reward +1) is optimal in both states (V* = 10). Uniform behaviour, 20-step episodes
 # (truncated, bootstrapping). Off-PAC(λ = 0) with a GTD critic is pulled towards the TD fixed point, where
@@ -443,21 +464,63 @@ display(imani_table.round(4))
 
 # %%
 mc_configs = figure5_configs(episodes=MC_EPISODES, eval_every=MC_EVAL_EVERY)
+OLD_GAC, TUNED_GAC = "GAC(λ=0.9), step sizes from seeds 0–1", "GAC(λ=0.9), step sizes from seeds 10,000+"
+mc_configs[OLD_GAC] = mc_configs.pop("GAC(λ=0.9)")  # same config (same stored runs), clearer label
 mc_sweep = run_sweep(mc_configs, CONTROL_SEEDS, workers=WORKERS, desc="Mountain Car")
 nb.record_runs("F5 Mountain Car", mc_sweep)
+
+# %% [markdown]
+# ### F5b: the GAC(λ = 0.9) step-size grid on tuning seeds
+# The grid and the rule declared at the top: every cell is the seeds-0–1 config with another (α, β), run on
+# the tuning seeds at this scale's budget; its value is the median over those runs of the claim's per-run
+# value (steps to goal, mean of the last 10% of evaluations). A run whose parameters stop being finite has
+# no evaluation and counts as never reaching the goal (the evaluation cap), like a failed evaluation episode.
+# The heat map shows every cell; the table gives every run.
+
+# %%
+from pglab.analysis.gac_offpolicy_000 import best_cell, grid_heatmap, grid_table, step_size_grid
+
+TUNING_SEEDS = list(range(10_000, 10_000 + TUNING_RUNS))  # disjoint from every evaluation seed (100 on)
+grid_configs = step_size_grid(mc_configs[OLD_GAC], MC_ALPHAS, MC_BETAS)
+grid_sweep = run_sweep(grid_configs, TUNING_SEEDS, workers=WORKERS, desc="Mountain Car GAC(0.9) grid")
+nb.record_runs("F5b Mountain Car GAC(0.9) step-size grid (tuning seeds)", grid_sweep)
+EVAL_CAP = mc_configs[OLD_GAC].eval_max_steps
+grid_runs = tail_means(grid_sweep.table("eval"), "eval_steps_to_goal", "behaviour_episode").fillna(EVAL_CAP)
+grid = grid_table(grid_runs, grid_configs)
+whole_run = grid_sweep.scalars.fillna({"mean_eval_steps_to_goal": EVAL_CAP})
+grid["whole_run_median"] = grid["variant"].map(
+    whole_run.groupby("variant")["mean_eval_steps_to_goal"].median()
+)
+grid["diverged"] = grid["variant"].map(grid_sweep.scalars.groupby("variant")["diverged"].sum())
+chosen = best_cell(grid, tie_break=grid.set_index("variant")["whole_run_median"])
+grid_heatmap(
+    grid,
+    out / "f5b_mountain_car_grid",
+    title=f"Mountain Car, GAC(λ = 0.9): median steps to goal over {TUNING_RUNS} tuning runs per cell\n"
+    f"(seeds {TUNING_SEEDS[0]}–{TUNING_SEEDS[-1]}, last 10% of evaluations; cap {EVAL_CAP}); chosen: {chosen}",
+    value_label="median steps to goal (cap 1000)",
+)
+display(grid.round(4))
+print("chosen cell:", chosen)
+
+# %%
+tuned_sweep = run_sweep({TUNED_GAC: grid_configs[chosen]}, CONTROL_SEEDS, workers=WORKERS, desc="MC tuned")
+nb.record_runs("F5 Mountain Car, GAC(0.9) at the grid's chosen step sizes", tuned_sweep)
+mc_eval = pd.concat([mc_sweep.table("eval"), tuned_sweep.table("eval")], ignore_index=True)
 learning_curve(
-    mc_sweep.table("eval"),
+    mc_eval,
     out / "f5_mountain_car",
     title="seed 000 example 3 (Mountain Car): target policy learned from uniform-random behaviour\n"
     "(mean over runs, 95% bootstrap band)",
     x="behaviour_episode",
     y="eval_steps_to_goal",
     mark_best=False,
-    hue_order=list(mc_configs),
+    hue_order=[*mc_configs, TUNED_GAC],
     xlabel="behaviour episodes (uniform-random actions, each ≤ 5000 steps)",
     ylabel="steps to goal of the target policy (cap 1000)",
 )
-mc_table = mc_sweep.scalars.groupby("variant", sort=False)[
+mc_scalars = pd.concat([mc_sweep.scalars, tuned_sweep.scalars], ignore_index=True)
+mc_table = mc_scalars.groupby("variant", sort=False)[
     [
         "final_eval_steps_to_goal",
         "final_failures",
@@ -561,9 +624,6 @@ for claim_id, source, statement, expected, measured, holds in EXACT:
     )
 
 # %%
-corridor_runs = tail_means(
-    pr_right, "pr_right", "env_steps"
-)  # per run: mean Pr(right), last 10% of snapshots
 ONLINE = Equivalence(0.01, "reference §5: online run-averages within ±0.01 of the analytic fixed point")
 analytic = corridor_table.set_index("variant")["analytic_fixed_point"]
 online_variants = [v for v, (lam, _) in lam_of.items() if lam >= 0.5]
@@ -639,6 +699,15 @@ offpac_runs = runs_of(corridor_runs, "Off-PAC(λ=0, GTD)")
 reproduce(
     "corridor_offpac_biased", ABOVE_06.decide(offpac_runs, name="Off-PAC(λ=0)"), figure="f1_corridor_pr_right"
 )
+variance_partners = ("GAC(λ=0.95)", "GAC(λ=0.8)")  # declared above: the largest λ against λ = 0.8
+reproduce(
+    "corridor_variance_lambda",
+    PLANNED["corridor_variance_lambda"][2].decide(
+        *(runs_of(volatility, v) for v in variance_partners), names=variance_partners
+    ),
+    measured={f"volatility {v.replace('λ', 'lam')}": float(runs_of(volatility, v).mean()) for v in gac_lams},
+    figure="f7_corridor_variance",
+)
 
 # %%
 theta_runs = theta_run_values(theta_frame, theta_sweep.scalars)
@@ -685,23 +754,35 @@ reproduce(
     measured={v.replace("λ", "lam"): float(runs_of(imani_runs, v).mean()) for v in imani_configs},
     figure="f4_imani_v_s0",
 )
+
+# %%
 # the behaviour (uniform random) of a seed is the same for every variant: one variant's runs are the sample
 goal_rate = mc_sweep.scalars.query("variant == 'Off-PAC'")["behaviour_goal_rate"]
 reproduce(
     "mc_behaviour_rarely_reaches_goal",
     PLANNED["mc_behaviour_rarely_reaches_goal"][2].decide(goal_rate, name="behaviour goal rate"),
 )
-mc_runs = tail_means(mc_sweep.table("eval"), "eval_steps_to_goal", "behaviour_episode")
+mc_runs = tail_means(mc_eval, "eval_steps_to_goal", "behaviour_episode").fillna(EVAL_CAP)  # diverged: cap
 pendulum_evals = pd.concat([pendulum_sweep.table("eval"), failed_sweep.table("eval")], ignore_index=True)
 pendulum_runs = tail_means(pendulum_evals, "eval_return", "behaviour_episode")
-for prefix, runs, figure in (
-    ("mc_learns", mc_runs, "f5_mountain_car"),
-    ("pendulum_stands", pendulum_runs, "f6_pendulum"),
+MC_LABELS = {**CONTROL_LABELS, "gac_0.9": TUNED_GAC}  # GAC(0.9) is decided at the grid's chosen step sizes
+chosen_config = grid_configs[chosen]
+mc_measured = {  # the seeds-0–1 step sizes' result stays visible beside the decisive one
+    "mc_learns_gac_0.9": {
+        "chosen alpha": chosen_config.alpha,
+        "chosen beta": chosen_config.beta,
+        "mean steps, chosen step sizes": float(runs_of(mc_runs, TUNED_GAC).mean()),
+        "mean steps, step sizes from seeds 0-1": float(runs_of(mc_runs, OLD_GAC).mean()),
+    }
+}
+for prefix, runs, figure, labels in (
+    ("mc_learns", mc_runs, "f5_mountain_car", MC_LABELS),
+    ("pendulum_stands", pendulum_runs, "f6_pendulum", CONTROL_LABELS),
 ):
-    for tag, label in CONTROL_LABELS.items():
+    for tag, label in labels.items():
         if f"{prefix}_{tag}" in PLANNED:
             decision = PLANNED[f"{prefix}_{tag}"][2].decide(runs_of(runs, label), name=label)
-            reproduce(f"{prefix}_{tag}", decision, figure=figure)
+            reproduce(f"{prefix}_{tag}", decision, measured=mc_measured.get(f"{prefix}_{tag}"), figure=figure)
 nb.finish()
 
 # %% [markdown]
@@ -742,7 +823,15 @@ markdown(
     + f". λ ≈ 1 learns ≈ 0.6: {verdict('corridor_lambda_near_one')}, one rule (±0.05, the deck's rounding)"
     f" for λ = 0.9 and 0.95 alike; λ = 0 and 0.5 stay biased: {verdict('corridor_strong_bias_below_0.8')};"
     f" Off-PAC(λ = 0) is biased: {verdict('corridor_offpac_biased')}. Against the exact expected update of the"
-    f" same algorithm (±0.01): {said['corridor_online_matches_analytic'].verdict}. Linear Q-learning ended"
+    f" same algorithm (±0.01): {said['corridor_online_matches_analytic'].verdict}. The deck's 'λ = 1 − ε for less"
+    " variance' (F7): the within-run volatility of Pr(right) grows with λ ("
+    + ", ".join(f"λ = {r['lambda']:g}: {r['volatility']:.4f}" for _, r in variance_table.iterrows())
+    + f" per {CORRIDOR_TRACE_EVERY:,} steps), GAC(0.95) above GAC(0.8): {verdict('corridor_variance_lambda')};"
+    " the spread across runs of the final Pr(right) (not decided) is "
+    + ", ".join(f"{r['spread']:.4f}" for _, r in variance_table.iterrows())
+    + " for the same λ. λ = 1 itself could not be run online (reference §3.7), so the deck's comparison with"
+    " λ = 1 is tested within λ ≤ 0.95."
+    f" Linear Q-learning ended"
     f" ε-greedy in {at_eps_greedy} of {N_RUNS} runs ({said['q_learning_deterministic'].verdict})."
     f"\n\n**θ→2θ ({THETA_RUNS} runs).** Off-PAC(λ = 0) with a GTD critic does not reach the optimum:"
     f" {verdict('theta_offpac_gtd_fails')}; it is pulled towards the stochastic point where its advantage"
@@ -762,12 +851,19 @@ markdown(
 
 # %%
 markdown(
-    f"**Mountain Car ({CONTROL_RUNS} runs per variant, seeds {CONTROL_SEEDS[0]}–{CONTROL_SEEDS[-1]}; step sizes"
-    f" chosen on seeds 0–1).** Uniform-random behaviour reached the goal within 5000 steps in"
+    f"**Mountain Car ({CONTROL_RUNS} runs per variant, seeds {CONTROL_SEEDS[0]}–{CONTROL_SEEDS[-1]}).**"
+    f" Uniform-random behaviour reached the goal within 5000 steps in"
     f" {goal_rate.mean():.1%} of its episodes: {verdict('mc_behaviour_rarely_reaches_goal')}. Steps to the"
     " goal of the target policies (last 10% of evaluations, cap 1000): "
-    + "; ".join(f"{v} {runs_of(mc_runs, v).mean():.0f}, {verdict(f'mc_learns_{t}')}" for t, v in CONTROL_LABELS.items())
-    + f".\n\n**Pendulum ({CONTROL_RUNS} runs per variant).** Return per 200 steps of the target policies"
+    + "; ".join(f"{v} {runs_of(mc_runs, v).mean():.0f}, {verdict(f'mc_learns_{t}')}" for t, v in MC_LABELS.items())
+    + f". Off-PAC and GAC(0.5) use step sizes chosen on seeds 0–1. GAC(0.9) is decided at the cell the"
+    f" declared rule picked from the {len(grid)}-cell grid on tuning seeds {TUNING_SEEDS[0]}–{TUNING_SEEDS[-1]}"
+    f" (F5b): α = {chosen_config.alpha:.3g}, β = {chosen_config.beta:.3g}, tuning median {grid['median'].min():.0f};"
+    f" {int((grid['median'] < EVAL_CAP).sum())} of {len(grid)} cells had a median below the cap and"
+    f" {int(grid['diverged'].sum())} tuning runs diverged. At the step sizes from seeds 0–1 (α ="
+    f" {mc_configs[OLD_GAC].alpha:g}, β = {mc_configs[OLD_GAC].beta:g}) GAC(0.9) took"
+    f" {runs_of(mc_runs, OLD_GAC).mean():.0f} steps on the same evaluation seeds."
+    + f"\n\n**Pendulum ({CONTROL_RUNS} runs per variant).** Return per 200 steps of the target policies"
     " (last 10% of evaluations) against the −200 of rl-zoo's solved band: "
     + "; ".join(f"{v} {runs_of(pendulum_runs, v).mean():.0f}, {verdict(f'pendulum_stands_{t}')}"
                 for t, v in CONTROL_LABELS.items() if t != "gac_0.9")

@@ -571,8 +571,8 @@ def variance_figure(
     color = sns.color_palette(PALETTE, 1)[0]
     n = int(table["runs"].min())
     for ax, column, ylabel, panel in (
-        (axes[0], "volatility", volatility_label, "(a) within a run"),
-        (axes[1], "spread", "std over runs of the final Pr(right)", "(b) across runs"),
+        (axes[0], "volatility", volatility_label, "(a) within a run: mean over runs"),
+        (axes[1], "spread", "std over runs of the final Pr(right)", "(b) across runs: std over runs"),
     ):
         err = np.vstack([table[column] - table[f"{column}_low"], table[f"{column}_high"] - table[column]])
         ax.errorbar(
@@ -586,7 +586,7 @@ def variance_figure(
         )
         ax.set_xlabel("λ")
         ax.set_ylabel(ylabel)
-        ax.set_title(f"{panel} (mean or std over runs, 95% bootstrap interval)", fontsize="medium")
+        ax.set_title(f"{panel}, 95% bootstrap interval", fontsize="medium")
         ax.legend(fontsize="small")
     fig.suptitle(title)
     fig.tight_layout()
@@ -631,11 +631,11 @@ def grid_table(per_run: pd.Series, configs: Mapping[str, object]) -> pd.DataFram
 
 
 def best_cell(table: pd.DataFrame, tie_break: pd.Series | None = None) -> str:
-    """The variant of the grid cell with the lowest ``median``; ties go to the lowest ``tie_break`` (a value
-    per variant, e.g. the median over runs of the whole learning curve's mean), then to the first row."""
+    """The variant of the :func:`grid_table` cell with the lowest ``median``; ties go to the lowest
+    ``tie_break`` (a value per variant, e.g. the median over runs of each run's mean over all evaluations),
+    then to the smaller alpha, then to the smaller beta."""
     order = table.assign(tie=0.0 if tie_break is None else table["variant"].map(tie_break))
-    order = order.reset_index(drop=True).reset_index()
-    return str(order.sort_values(["median", "tie", "index"]).iloc[0]["variant"])
+    return str(order.sort_values(["median", "tie", "alpha", "beta"]).iloc[0]["variant"])
 
 
 def grid_heatmap(table: pd.DataFrame, path: str | os.PathLike, *, title: str, value_label: str) -> Path:
