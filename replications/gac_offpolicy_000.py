@@ -500,8 +500,9 @@ grid_heatmap(
     f"(seeds {TUNING_SEEDS[0]}–{TUNING_SEEDS[-1]}, last 10% of evaluations; cap {EVAL_CAP}); chosen: {chosen}",
     value_label="median steps to goal (cap 1000)",
 )
-display(grid.round(4))
-print("chosen cell:", chosen)
+display(grid.round({"median": 1, "whole_run_median": 1}))
+runner_up = grid.sort_values("median").iloc[1]  # for the prose: how close the choice was
+print("chosen cell:", chosen, "| runner-up:", runner_up["variant"], runner_up["median"])
 
 # %%
 tuned_sweep = run_sweep({TUNED_GAC: grid_configs[chosen]}, CONTROL_SEEDS, workers=WORKERS, desc="MC tuned")
@@ -825,10 +826,10 @@ markdown(
     f" Off-PAC(λ = 0) is biased: {verdict('corridor_offpac_biased')}. Against the exact expected update of the"
     f" same algorithm (±0.01): {said['corridor_online_matches_analytic'].verdict}. The deck's 'λ = 1 − ε for less"
     " variance' (F7): the within-run volatility of Pr(right) grows with λ ("
-    + ", ".join(f"λ = {r['lambda']:g}: {r['volatility']:.4f}" for _, r in variance_table.iterrows())
+    + ", ".join(f"λ = {r['lambda']:g}: {r['volatility']:.2g}" for _, r in variance_table.iterrows())
     + f" per {CORRIDOR_TRACE_EVERY:,} steps), GAC(0.95) above GAC(0.8): {verdict('corridor_variance_lambda')};"
     " the spread across runs of the final Pr(right) (not decided) is "
-    + ", ".join(f"{r['spread']:.4f}" for _, r in variance_table.iterrows())
+    + ", ".join(f"{r['spread']:.2g}" for _, r in variance_table.iterrows())
     + " for the same λ. λ = 1 itself could not be run online (reference §3.7), so the deck's comparison with"
     " λ = 1 is tested within λ ≤ 0.95."
     f" Linear Q-learning ended"
@@ -858,7 +859,8 @@ markdown(
     + "; ".join(f"{v} {runs_of(mc_runs, v).mean():.0f}, {verdict(f'mc_learns_{t}')}" for t, v in MC_LABELS.items())
     + f". Off-PAC and GAC(0.5) use step sizes chosen on seeds 0–1. GAC(0.9) is decided at the cell the"
     f" declared rule picked from the {len(grid)}-cell grid on tuning seeds {TUNING_SEEDS[0]}–{TUNING_SEEDS[-1]}"
-    f" (F5b): α = {chosen_config.alpha:.3g}, β = {chosen_config.beta:.3g}, tuning median {grid['median'].min():.0f};"
+    f" (F5b): α = {chosen_config.alpha:.3g}, β = {chosen_config.beta:.3g}, tuning median {grid['median'].min():.1f}"
+    f" (runner-up {runner_up['variant']}, {runner_up['median']:.1f});"
     f" {int((grid['median'] < EVAL_CAP).sum())} of {len(grid)} cells had a median below the cap and"
     f" {int(grid['diverged'].sum())} tuning runs diverged. At the step sizes from seeds 0–1 (α ="
     f" {mc_configs[OLD_GAC].alpha:g}, β = {mc_configs[OLD_GAC].beta:g}) GAC(0.9) took"
