@@ -15,9 +15,11 @@ biased at the 500-step cap; ``bootstrap_truncated=True`` bootstraps instead.
 Random streams as in :mod:`pglab.algos.reinforce`: ``init`` (actor layers, then critic layers), ``actions`` (one
 draw per step), the env reset with ``seed`` then without, test episode ``i`` with ``eval_seed(seed, i)``.
 
-``run_many`` / ``run_group`` train many runs at once with :class:`BatchedActorCritic` (CartPole-v1, Acrobot-v1;
-other envs one run at a time): the same algorithm and random streams, N runs in lockstep on numpy twins of the
-env, about 12x the single run's env steps per second at N = 5 (``benchmarks/actor_critic_throughput.py``).
+``run_many`` / ``run_group`` train many runs at once with :class:`BatchedActorCritic` (every Discrete-action env;
+Box-action envs one run at a time): the same algorithm and random streams, N runs in lockstep, on numpy twins of
+the env for CartPole-v1 and Acrobot-v1 (about 12x the single run's env steps per second at N = 5) and on one
+gymnasium env per run (:class:`GymLanes`) for the others, e.g. LunarLander-v3 (Box2D cannot be vectorised, the
+policies and updates can; ``benchmarks/actor_critic_throughput.py``).
 """
 
 from __future__ import annotations
@@ -25,6 +27,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, fields
+from functools import cache
 
 import gymnasium as gym
 import numpy as np
@@ -168,7 +171,8 @@ class ActorCriticConfig:
 
 
 # --------------------------------------------------------------------------------------------------
-# The batched engine: N runs in lockstep on numpy twins of the env, hand-written backprop, float64
+# The batched engine: N runs in lockstep (numpy twins of the env, or one gymnasium env per run), hand-written
+# backprop, float64
 # --------------------------------------------------------------------------------------------------
 # Every run takes one env step and one update per tick, so all runs in the batch advance together: one
 # vectorised forward, sample, env step, backward and Adam step for all of them. A run whose episode ends is
@@ -178,7 +182,7 @@ class ActorCriticConfig:
 # ``init`` stream), the same action uniforms (``Generator.choice(n, p)`` draws one ``random()`` per step and
 # returns the first index whose normalised cumulative probability exceeds it; the engine draws the uniforms in
 # blocks, which leaves the sequence unchanged), the same env (twins equal gymnasium step for step, see
-# ``tests/test_classic_batched.py``), the same losses and gradients, and torch's Adam (its fused kernel, which
+# ``tests/test_classic_batched.py``; :class:`GymLanes` is gymnasium's env itself), the same losses and gradients, and torch's Adam (its fused kernel, which
 # ``torch.optim.Adam(fused=True)`` runs: the same formulas as ``run``'s ``foreach`` Adam), all in float64.
 # What differs is rounding: numpy's matmul and exp against torch's kernels, the fused against the foreach Adam,
 # about 1e-16 relative per operation. Measured (tests/test_actor_critic_batched.py): parameters within 1e-15
@@ -187,7 +191,8 @@ class ActorCriticConfig:
 # two samples of the same algorithm. Every operation is row-wise (Adam gets one tensor per run), so a run's
 # numbers do not depend on the other runs of its batch (tested bitwise).
 
-#: The envs the engine simulates: gymnasium id -> numpy twin (same physics, float32 observations).
+#: The envs the engine simulates: gymnasium id -> numpy twin (same physics, float32 observations). Any other
+#: Discrete-action env runs on :class:`GymLanes` (one gymnasium env per run; slower per step than a twin).
 BATCHED_ENVS = {"CartPole-v1": BatchedCartPole, "Acrobot-v1": BatchedAcrobot}
 #: Fields that may differ between the runs of one batch (everything else must be equal).
 PER_RUN_FIELDS = ("episodes", "test_episodes")
@@ -195,9 +200,58 @@ PER_RUN_FIELDS = ("episodes", "test_episodes")
 _UNIFORM_BLOCK = 1024
 
 
+@cache
+def _action_space(env_id: str) -> gym.Space:
+    """The action space of ``gym.make(env_id)`` (made once per id)."""
+    env = gym.make(env_id)
+    space = env.action_space
+    env.close()
+    return space
+
+
 def supports_batched(config: ActorCriticConfig) -> bool:
-    """Whether the batched engine can train ``config``: a Discrete-action env with a numpy twin."""
-    return isinstance(config, ActorCriticConfig) and config.env_id in BATCHED_ENVS
+    """Whether the batched engine can train ``config``: a Discrete-action env (a numpy twin or :class:`GymLanes`)."""
+    return isinstance(config, ActorCriticConfig) and isinstance(
+        _action_space(config.env_id), gym.spaces.Discrete
+    )
+
+
+class GymLanes:
+    """One gymnasium env per run, behind the interface the engine uses of a numpy twin (``BatchedCartPole``).
+
+    Lane ``i`` is ``gym.make(env_id)`` (its TimeLimit included) whose generator is the engine's ``rngs[i]``:
+    the engine passes ``seeding.np_random(seed)[0]``, which is what ``env.reset(seed=seed)`` installs, and the
+    same generator object on every later reset, as ``env.reset()`` continues it. So lane ``i`` replays the
+    single run's env exactly. The passive env checker is off (it only validates; it changes no number).
+    """
+
+    def __init__(self, env_id: str, n_envs: int) -> None:
+        self.envs = [gym.make(env_id, disable_env_checker=True) for _ in range(n_envs)]
+        self.obs = np.zeros((n_envs, *self.envs[0].observation_space.shape), dtype=np.float32)
+
+    def reset(self, rngs: list[np.random.Generator], mask: np.ndarray | None = None) -> np.ndarray:
+        """Restart the lanes where ``mask`` (all if None), lane ``i`` drawing from ``rngs[i]``; return all obs."""
+        which = range(len(self.envs)) if mask is None else np.flatnonzero(mask).tolist()
+        for i in which:
+            self.envs[i].unwrapped.np_random = rngs[i]
+            self.obs[i] = self.envs[i].reset()[0]
+        return self.obs.copy()
+
+    def step(self, action: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Step every lane with its action; ``(obs float32, reward, terminated, truncated)``, one row per lane."""
+        n = len(self.envs)
+        reward, terminated, truncated = np.zeros(n), np.zeros(n, dtype=bool), np.zeros(n, dtype=bool)
+        for i, (env, a) in enumerate(zip(self.envs, action.tolist(), strict=True)):
+            self.obs[i], reward[i], terminated[i], truncated[i], _ = env.step(a)
+        return self.obs.copy(), reward, terminated, truncated
+
+    def keep(self, mask: np.ndarray) -> None:
+        """Close and drop the lanes where ``mask`` is False (runs that finished); the others are unchanged."""
+        for env, kept in zip(self.envs, mask, strict=True):
+            if not kept:
+                env.close()
+        self.envs = [env for env, kept in zip(self.envs, mask, strict=True) if kept]
+        self.obs = self.obs[mask]
 
 
 def batch_key(config: ActorCriticConfig) -> tuple:
@@ -208,8 +262,8 @@ def batch_key(config: ActorCriticConfig) -> tuple:
 def run_batched(pairs: list[tuple[ActorCriticConfig, int]], progress: bool = False) -> list[RunResult]:
     """Train every ``(config, seed)`` pair and return the results in the order of ``pairs``.
 
-    Pairs the engine supports are grouped by :func:`batch_key` and each group is trained as one batch; any
-    other pair (e.g. LunarLander-v3) runs ``config.run(seed)``.
+    Pairs the engine supports (Discrete actions) are grouped by :func:`batch_key` and each group is trained as
+    one batch; any other pair (Box actions) runs ``config.run(seed)``.
     """
     pairs = list(pairs)
     for config, _ in pairs:
@@ -316,7 +370,8 @@ class BatchedActorCritic:
         for config in self.configs:
             if not supports_batched(config):
                 raise ValueError(
-                    f"BatchedActorCritic.env_id must be one of {tuple(BATCHED_ENVS)}, got {config.env_id!r}"
+                    f"BatchedActorCritic.env_id must have Discrete actions, got {config.env_id!r} "
+                    f"({_action_space(config.env_id)})"
                 )
             if batch_key(config) != batch_key(first):
                 differ = [
@@ -333,7 +388,8 @@ class BatchedActorCritic:
         probe = gym.make(first.env_id)
         self.obs_dim, self.n_actions = obs_dim(probe), int(probe.action_space.n)
         probe.close()
-        self.env = BATCHED_ENVS[first.env_id](n, max_episode_steps=spec.max_episode_steps)
+        twin = BATCHED_ENVS.get(first.env_id)
+        self.env = twin(n, max_episode_steps=spec.max_episode_steps) if twin else GymLanes(first.env_id, n)
         self.actor = BatchedMLP((self.obs_dim, *first.hidden_sizes, self.n_actions))
         self.critic = BatchedMLP((self.obs_dim, *first.value_hidden_sizes, 1))
 
