@@ -23,18 +23,32 @@
 # text and its code differ, the code is used and the discussion says so). "Learned" means what seed 004's
 # figures show: a run's 10-episode moving average reaches the env's gymnasium `reward_threshold` (CartPole 475,
 # Acrobot −100, LunarLander 200). At default scale CartPole and Acrobot are trained with shortened budgets;
-# LunarLander (millions of steps per run) is trained only at paper scale.
+# on LunarLander actor-critic and PPO train at seed 004's own budgets (5,000 episodes; 2.048M steps), and
+# REINFORCE (30,000 episodes, about an hour a run here) only at paper scale.
 
 # %% tags=["parameters"]
 from pglab.analysis.classic_control_004 import SEED_004_BUDGETS, Budget
 from pglab.experiment import scaled
 
 RUNS = scaled(smoke=1, default=10, paper=10)  # runs per algorithm and env (seed 004: 5; its Fig. 2 uses 10)
+# LunarLander runs per algorithm: seed 004's own 5 (Figs. 9, 12). 10 would cost ~4,000 core-s of actor-critic
+# alone (measured ~4,400 run-steps per CPU second in its batched engine x ~1.8M steps a run), over this build's
+# budget of ~1,200 core-s for it.
+LUNAR_RUNS = scaled(smoke=1, default=5, paper=5)
 BUDGETS = scaled(
-    smoke={"CartPole": Budget(4, 2, 2_000), "Acrobot": Budget(2, 1, 2_000)},
-    default={"CartPole": Budget(600, 500, 100_000), "Acrobot": Budget(1_000, 250, 100_000)},
+    smoke={
+        "CartPole": Budget(4, 2, 2_000),
+        "Acrobot": Budget(2, 1, 2_000),
+        "LunarLander": Budget(2, 2, 16_384),
+    },
+    default={
+        "CartPole": Budget(600, 500, 100_000),
+        "Acrobot": Budget(1_000, 250, 100_000),
+        "LunarLander": Budget(None, 5_000, 2_048_000),  # REINFORCE (30,000 episodes) only at paper scale
+    },
     paper=SEED_004_BUDGETS,  # REINFORCE 3,000 / 3,000 / 30,000 episodes, AC 700 / 250 / 5,000, PPO 100k / 100k / 2.048M
 )  # per env: Budget(REINFORCE episodes, actor-critic episodes, PPO env steps)
+PROBE_EPISODES = scaled(smoke=2, default=50, paper=50)  # REINFORCE LunarLander probe: its cost per step
 WINDOW = scaled(
     smoke=2, default=10, paper=10
 )  # moving average of the learning curves (seed 004: 10 episodes)
@@ -43,6 +57,7 @@ WORKERS = scaled(smoke=1, default=None, paper=None)  # training processes (None:
 
 # %%
 import time
+from dataclasses import replace
 from functools import partial
 
 import pandas as pd
@@ -56,7 +71,10 @@ from pglab.analysis.classic_control_004 import (
     censored_times,
     deviation_from_mean_curve,
     episodes_to_threshold,
+    projected_train_seconds,
     reward_threshold,
+    seed_004_arms,
+    seed_004_configs,
     sweep_configs,
     with_env_and_algorithm,
 )
@@ -69,6 +87,7 @@ from pglab.sweep import run_sweep
 nb = start_notebook("classic_control_004")
 out = nb.out
 ENVS = list(BUDGETS)
+ARMS = seed_004_arms(BUDGETS)  # (env, algorithm) pairs trained at this scale
 
 
 def arm(env: str, algorithm: str) -> str:
@@ -134,12 +153,32 @@ CLAIM_SPECS += [
                 Comparison(SOONER, ac(ACTOR_CRITIC), ac(REINFORCE)), Comparison(SOONER, cp(PPO), cp(ACTOR_CRITIC)),
                 Comparison(SOONER, cp(PPO), cp(REINFORCE)))),
     ClaimSpec("ppo_lunar_1000_vs_ac_5000", "seed 004 Sec. 5.4, Figs. 9, 12", "PPO lands LunarLander in about "
-              "1,000 episodes, actor-critic needs about 5,000", "LunarLander episodes to solved",
+              "1,000 episodes, actor-critic needs about 5,000", "episodes to solved",
               (Comparison(within(1_000, "seed 004 text: about 1,000"), arm("LunarLander", PPO)),
-               Comparison(SOONER, arm("LunarLander", PPO), arm("LunarLander", ACTOR_CRITIC))), min_scale="paper"),
+               Comparison(SOONER, arm("LunarLander", PPO), arm("LunarLander", ACTOR_CRITIC))),
+              figure="episodes_to_solved_lunarlander"),
     ClaimSpec("reinforce_lunar_learns", "seed 004 Sec. 3.5, Figs. 5–6", "REINFORCE with a baseline learns to land "
               "within 30,000 episodes", "LunarLander solved", (Comparison(Threshold(0.5, "most runs (seed 004 "
               "Fig. 6)"), arm("LunarLander", REINFORCE)),), min_scale="paper"),
+]  # fmt: skip
+
+# %% [markdown]
+# Two claims span LunarLander's arms as trained at this scale: REINFORCE on LunarLander (30,000 episodes a run)
+# is trained only at paper scale, so below it the variance claim compares PPO with actor-critic only and
+# "all learn all" leaves out REINFORCE on LunarLander (its own claim, `reinforce_lunar_learns`, is then "not
+# checked").
+
+# %%
+lunar = partial(arm, "LunarLander")
+most = Threshold(0.5, "most runs (seed 004 Sec. 6; issue #13: its PPO solved Acrobot in 3 of 5 runs)")
+CLAIM_SPECS += [
+    ClaimSpec("ppo_lunar_lower_variance", "seed 004 Sec. 5.4, Fig. 12", "PPO's LunarLander rewards vary less "
+              "across runs than the other algorithms' (REINFORCE's part at paper scale only)", "deviation",
+              tuple(Comparison(LESS, lunar(PPO), lunar(other)) for env, other in ARMS
+                    if env == "LunarLander" and other != PPO), figure="learning_curves_lunarlander"),
+    ClaimSpec("all_learn_all_envs", "seed 004 Sec. 6", "all algorithms learn all environments: most runs of "
+              "every (env, algorithm) solve it (REINFORCE on LunarLander at paper scale only)", "solved",
+              tuple(Comparison(most, arm(env, algorithm)) for env, algorithm in ARMS)),
 ]  # fmt: skip
 claims_table(CLAIM_SPECS)
 
@@ -153,13 +192,27 @@ claims_table(CLAIM_SPECS)
 
 # %%
 t0 = time.perf_counter()
-configs = sweep_configs(BUDGETS, TEST_EPISODES)
-sweep = run_sweep(configs, range(RUNS), workers=WORKERS, progress=False)
-nb.record_runs("seed 004", sweep)
+classic = {env: budget for env, budget in BUDGETS.items() if env != "LunarLander"}
+sweeps = {
+    "seed 004": run_sweep(
+        sweep_configs(classic, TEST_EPISODES), range(RUNS), workers=WORKERS, progress=False
+    ),
+    "seed 004 LunarLander": run_sweep(
+        sweep_configs({"LunarLander": BUDGETS["LunarLander"]}, TEST_EPISODES),
+        range(LUNAR_RUNS),
+        workers=WORKERS,
+        progress=False,
+    ),
+}
+for label, sweep in sweeps.items():
+    nb.record_runs(label, sweep)
 sweep_s = time.perf_counter() - t0
-print(f"{len(sweep.runs)} runs, {sweep.trained} trained now, sweeps took {sweep_s:.0f} s")
-episodes = with_env_and_algorithm(sweep.episodes)
-scalars = with_env_and_algorithm(sweep.scalars)
+print(
+    f"{sum(len(s.runs) for s in sweeps.values())} runs, {sum(s.trained for s in sweeps.values())} trained now, "
+    f"sweeps took {sweep_s:.0f} s"
+)
+episodes = with_env_and_algorithm(pd.concat([s.episodes for s in sweeps.values()], ignore_index=True))
+scalars = with_env_and_algorithm(pd.concat([s.scalars for s in sweeps.values()], ignore_index=True))
 
 # %% [markdown]
 # ## Learning curves (seed 004 Figs. 2, 4, 6–12)
@@ -174,8 +227,7 @@ for env in ENVS:
     learning_curve(
         episodes[episodes["env"] == env],
         out / f"learning_curves_{env.lower()}",
-        title=f"seed 004: {env} (REINFORCE {budget.reinforce_episodes:,} episodes, "
-        f"AC {budget.actor_critic_episodes:,}, PPO {budget.ppo_timesteps:,} steps)",
+        title=f"seed 004: {env} ({budget.describe()})",
         hue="algorithm",
         hue_order=ALGORITHMS,
         window=WINDOW,
@@ -242,19 +294,42 @@ summary.to_csv(out / "summary.csv")
 summary
 
 # %% [markdown]
+# ## REINFORCE on LunarLander: its projected cost
+# Below paper scale REINFORCE is not trained on LunarLander (seed 004: 30,000 episodes a run; pglab's batched
+# REINFORCE engine covers CartPole and Acrobot only, so a LunarLander run trains alone). Its cost is projected
+# from a short probe run at seed 004's settings (seed 10,000, outside the evaluation seeds): its measured cost per
+# env step, times seed 004's episodes, times the mean episode length of this build's LunarLander actor-critic
+# runs (a proxy: REINFORCE's own lengths are not known before it runs; the TimeLimit caps them at 1,000 steps).
+
+# %%
+lunar_budget = SEED_004_BUDGETS["LunarLander"]
+probe_config = replace(seed_004_configs("LunarLander", lunar_budget, 1)[REINFORCE], episodes=PROBE_EPISODES)
+probe = run_sweep({"LunarLander | REINFORCE probe": probe_config}, [10_000], workers=1, progress=False)
+nb.record_runs("REINFORCE LunarLander probe", probe)
+steps_per_episode = float(episodes.loc[episodes["variant"] == lunar(ACTOR_CRITIC), "length"].mean())
+reinforce_lunar_s = projected_train_seconds(
+    probe.episodes, lunar_budget.reinforce_episodes, steps_per_episode
+)
+ms_per_step = 1e3 * probe.episodes["wall_s"].max() / probe.episodes["length"].sum()
+markdown(
+    f"""REINFORCE on LunarLander: {ms_per_step:.2f} ms per env step (probe of {PROBE_EPISODES} episodes)
+× {lunar_budget.reinforce_episodes:,} episodes × {steps_per_episode:.0f} steps ≈ **{reinforce_lunar_s / 3600:.1f} h
+per run**, {LUNAR_RUNS * reinforce_lunar_s / 7200:.1f} h for {LUNAR_RUNS} runs on 2 cores (one run per core)."""
+)
+
+# %% [markdown]
 # ## Claims
 # Every statement of seed 004 decided by its rule declared above.
 
 # %%
-lunar = "LunarLander" in ENVS  # trained only at paper scale; otherwise its claims are "not checked"
 quantities = {
     "episodes to solved": per_run["episode_or_budget"],
     "wall-clock to solved": per_run["wall_or_budget"],
     "solved": per_run["reached"].astype(float),
     "deviation": deviation,
 }
-quantities["LunarLander episodes to solved"] = quantities["episodes to solved"] if lunar else None
-quantities["LunarLander solved"] = quantities["solved"] if lunar else None
+# REINFORCE on LunarLander is trained only at paper scale; below it its claim is "not checked"
+quantities["LunarLander solved"] = quantities["solved"] if ("LunarLander", REINFORCE) in ARMS else None
 claims = nb.claims
 record(claims, CLAIM_SPECS, quantities)
 nb.finish()
@@ -264,14 +339,13 @@ claims
 # ## Discussion
 # The claims table gives the measured values at the scale the report was built at. At default scale the budgets
 # are shorter than seed 004's (REINFORCE 600 CartPole / 1,000 Acrobot episodes instead of 3,000; actor-critic
-# 500 instead of 700 CartPole episodes, Acrobot's 250 as in seed 004; PPO's 100k steps as in seed 004), and
-# LunarLander is left to paper scale. The summary's `ms_per_env_step` is each algorithm's measured training
-# cost per env step on one core (actor-critic, with two optimiser steps per env step, is the most expensive
-# per step); with seed 004's LunarLander step counts (actor-critic 1.6–2.0 M steps over 5,000 episodes, PPO
-# 0.44–0.68 M over 1,000 episodes, reference §2.3) a LunarLander run costs tens of minutes to about an hour,
-# so the paper scale of all three environments needs several hours on two cores. Claims that need LunarLander are therefore "not checked"
-# unless the paper scale was run, and a claim about "fewer episodes" is only checked where every algorithm's
-# budget is long enough to show it.
+# 500 instead of 700 CartPole episodes, Acrobot's 250 as in seed 004; PPO's 100k steps as in seed 004). On
+# LunarLander actor-critic and PPO train at seed 004's budgets and run count (5 runs each), REINFORCE only at
+# paper scale (its projected cost is above). The summary's `ms_per_env_step` is each algorithm's measured
+# training cost per env step (actor-critic, with two optimiser steps per env step, is the most expensive per
+# step; its batched engine steps LunarLander through one gymnasium env per run, and a batched run's wall-clock
+# is its batch's). A claim about "fewer episodes" is only checked where every algorithm's budget is long enough
+# to show it; PPO's LunarLander budget is env steps, so its number of episodes varies with their length.
 #
 # What pglab does differently from seed 004, deliberately or of necessity:
 # - No early stopping and no padding: seed 004 stops a REINFORCE run when its last 10 episodes average above
@@ -318,7 +392,11 @@ actor-critic {solved("Acrobot", ACTOR_CRITIC)}, PPO {solved("Acrobot", PPO)}.
 - PPO fastest on CartPole: {said("ppo_cartpole_fastest")}; lowest variance: {said("ppo_cartpole_lowest_variance")}.
 - Actor-critic fastest on Acrobot: {said("ac_acrobot_fastest")}; PPO between: {said("ppo_acrobot_between")};
   PPO less wall-clock than actor-critic on Acrobot: {said("ppo_acrobot_less_time_than_ac")}.
-- Overall ranking: {said("overall_ranking")}."""
+- Overall ranking: {said("overall_ranking")}.
+- LunarLander, runs solved: actor-critic {solved("LunarLander", ACTOR_CRITIC)}, PPO {solved("LunarLander", PPO)}.
+  PPO in about 1,000 episodes, before actor-critic: {said("ppo_lunar_1000_vs_ac_5000")}; PPO with the lower
+  variance: {said("ppo_lunar_lower_variance")}; REINFORCE learns it: {said("reinforce_lunar_learns")}.
+- All algorithms learn all environments: {said("all_learn_all_envs")}."""
 )
 
 # %% [markdown]

@@ -19,6 +19,7 @@ from pglab.algos.reinforce import ReinforceConfig
 EPISODES = 20
 CARTPOLE = ActorCriticConfig(env_id="CartPole-v1", episodes=EPISODES, test_episodes=3)  # seed 004's setting
 ACROBOT = replace(CARTPOLE, env_id="Acrobot-v1")
+LUNAR = replace(CARTPOLE, env_id="LunarLander-v3", discount_updates=False)  # seed 004's: no I factor
 
 
 def _single(config: ActorCriticConfig, seed: int, monkeypatch) -> tuple[object, np.ndarray]:
@@ -65,12 +66,21 @@ def _assert_same_run(single, batched, single_params, batched_params) -> None:
         pytest.param(
             replace(ACROBOT, discount_updates=False, bootstrap_truncated=True), marks=pytest.mark.slow
         ),
+        LUNAR,
     ],
-    ids=["cartpole-seed004", "cartpole-no-I-bootstrap", "acrobot-seed004", "acrobot-no-I-bootstrap"],
+    ids=[
+        "cartpole-seed004",
+        "cartpole-no-I-bootstrap",
+        "acrobot-seed004",
+        "acrobot-no-I-bootstrap",
+        "lunarlander-seed004-gym-lanes",
+    ],
 )
 def test_batch_equals_single_runs(config, monkeypatch):
-    seeds = [0, 1] if config.env_id == "CartPole-v1" else [1]  # Acrobot: ~500 steps per early episode
-    results, params = _batched([(config, seed) for seed in [0, 1]])
+    # Acrobot: ~500 steps per early episode; LunarLander (one gymnasium env per run): a batch of 3
+    seeds = {"CartPole-v1": [0, 1], "Acrobot-v1": [1], "LunarLander-v3": [0, 2]}[config.env_id]
+    batch = [0, 1, 2] if config.env_id == "LunarLander-v3" else [0, 1]
+    results, params = _batched([(config, seed) for seed in batch])
     for seed in seeds:
         single, single_params = _single(config, seed, monkeypatch)
         _assert_same_run(single, results[seed], single_params, params[seed])
@@ -126,9 +136,9 @@ def test_run_group_batches_what_it_can_and_runs_the_rest_alone():
         (lambda: run_batched([(ReinforceConfig(), 0)]), TypeError, r"got a ReinforceConfig"),
         (lambda: BatchedActorCritic([]), ValueError, r"needs at least one \(config, seed\) pair"),
         (
-            lambda: BatchedActorCritic([(replace(CARTPOLE, env_id="LunarLander-v3"), 0)]),
+            lambda: BatchedActorCritic([(replace(CARTPOLE, env_id="pglab/ContinuousCartPole-v0"), 0)]),
             ValueError,
-            r"BatchedActorCritic.env_id must be one of \('CartPole-v1', 'Acrobot-v1'\), got 'LunarLander-v3'",
+            r"BatchedActorCritic.env_id must have Discrete actions, got 'pglab/ContinuousCartPole-v0' \(Box",
         ),
         (
             lambda: BatchedActorCritic([(CARTPOLE, 0), (replace(CARTPOLE, gamma=0.9), 1)]),

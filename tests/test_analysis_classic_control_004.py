@@ -87,3 +87,37 @@ def test_deviation_from_mean_curve_per_run():
     out = deviation_from_mean_curve(episodes, window=2)
     # a: mean curve 2, each run 2 away; b: identical runs, no deviation
     assert out.loc[("a", 0)] == 2.0 and out.loc[("a", 1)] == 2.0 and out.loc[("b", 0)] == 0.0
+
+
+def test_a_budget_of_none_leaves_reinforce_out():
+    from pglab.analysis.classic_control_004 import Budget, seed_004_arms, sweep_configs
+
+    budgets = {"CartPole": Budget(1, 1, 100), "LunarLander": Budget(None, 2, 300)}
+    assert list(sweep_configs(budgets, test_episodes=1)) == [
+        "CartPole | REINFORCE + baseline",
+        "CartPole | one-step actor-critic",
+        "CartPole | PPO",
+        "LunarLander | one-step actor-critic",
+        "LunarLander | PPO",
+    ]
+    assert seed_004_arms(budgets) == [
+        ("CartPole", REINFORCE),
+        ("CartPole", ACTOR_CRITIC),
+        ("CartPole", PPO),
+        ("LunarLander", ACTOR_CRITIC),
+        ("LunarLander", PPO),
+    ]
+    assert budgets["LunarLander"].describe() == "AC 2, PPO 300 steps"
+    assert budgets["CartPole"].describe() == "REINFORCE 1 episodes, AC 1, PPO 100 steps"
+
+
+def test_projected_time_scales_the_probe_cost_per_step():
+    from pglab.analysis.classic_control_004 import projected_train_seconds
+
+    # 3 episodes, 10 + 20 + 30 = 60 steps in 1.2 s: 0.02 s per step; 1,000 episodes of 50 steps = 50,000 steps
+    probe = pd.DataFrame({"length": [10, 20, 30], "wall_s": [0.2, 0.6, 1.2]})
+    assert projected_train_seconds(probe, episodes=1_000, steps_per_episode=50.0) == pytest.approx(1_000.0)
+    with pytest.raises(ValueError, match="steps_per_episode > 0, got 1000, 0.0"):
+        projected_train_seconds(probe, episodes=1_000, steps_per_episode=0.0)
+    with pytest.raises(ValueError, match="no episodes"):
+        projected_train_seconds(probe.iloc[:0], episodes=1, steps_per_episode=1.0)

@@ -34,11 +34,21 @@ ENVIRONMENTS = {"CartPole": "CartPole-v1", "Acrobot": "Acrobot-v1", "LunarLander
 
 @dataclass(frozen=True)
 class Budget:
-    """Training budget of one environment: episodes for REINFORCE and actor-critic, env steps for PPO."""
+    """Training budget of one environment: episodes for REINFORCE and actor-critic, env steps for PPO.
 
-    reinforce_episodes: int
+    ``reinforce_episodes=None`` leaves REINFORCE out at this scale (LunarLander below paper scale: ~1 h a run).
+    """
+
+    reinforce_episodes: int | None
     actor_critic_episodes: int
     ppo_timesteps: int
+
+    def describe(self) -> str:
+        """The budget in words, for figure titles."""
+        reinforce = (
+            "" if self.reinforce_episodes is None else f"REINFORCE {self.reinforce_episodes:,} episodes, "
+        )
+        return f"{reinforce}AC {self.actor_critic_episodes:,}, PPO {self.ppo_timesteps:,} steps"
 
 
 #: Seed 004's own budgets (reference §2.1-2.3): REINFORCE's fixed grid budget of 3,000 episodes (30,000 on
@@ -64,7 +74,8 @@ def _env_id(env_name: str) -> str:
 
 
 def seed_004_configs(env_name: str, budget: Budget, test_episodes: int = 100) -> dict[str, object]:
-    """The three algorithms of seed 004 on ``env_name`` ({CartPole, Acrobot, LunarLander}) with ``budget``.
+    """The three algorithms of seed 004 on ``env_name`` ({CartPole, Acrobot, LunarLander}) with ``budget``
+    (REINFORCE left out if its budget is None).
 
     REINFORCE (§2.1): softmax policy, learned state-value baseline, one update per episode, no γ^t factor;
     CartPole 4-128-64-2 policy with the 4-64-1 value net as coded, lr 1e-3 / 1e-2; Acrobot 256-128-64 nets,
@@ -78,7 +89,7 @@ def seed_004_configs(env_name: str, budget: Budget, test_episodes: int = 100) ->
     wide = (256, 128, 64)
     reinforce = ReinforceConfig(
         env_id=env_id,
-        episodes=budget.reinforce_episodes,
+        episodes=budget.reinforce_episodes or 1,  # dropped below when None
         hidden_sizes=(128, 64) if env_name == "CartPole" else wide,
         init="uniform",
         learning_rate=1e-4 if lunar else 1e-3,
@@ -109,7 +120,21 @@ def seed_004_configs(env_name: str, budget: Budget, test_episodes: int = 100) ->
         hidden_sizes=(128, 64),
         test_episodes=test_episodes,
     )
-    return {REINFORCE: reinforce, ACTOR_CRITIC: actor_critic, PPO: ppo}
+    configs = {REINFORCE: reinforce, ACTOR_CRITIC: actor_critic, PPO: ppo}
+    if budget.reinforce_episodes is None:
+        del configs[REINFORCE]
+    return configs
+
+
+def seed_004_arms(budgets: dict[str, Budget]) -> list[tuple[str, str]]:
+    """The ``(env, algorithm)`` pairs ``budgets`` trains: all of :data:`ALGORITHMS`, less REINFORCE where its
+    budget is None."""
+    return [
+        (env, algo)
+        for env, budget in budgets.items()
+        for algo in ALGORITHMS
+        if not (algo == REINFORCE and budget.reinforce_episodes is None)
+    ]
 
 
 def sweep_configs(budgets: dict[str, Budget], test_episodes: int = 100) -> dict[str, object]:
@@ -188,3 +213,21 @@ def deviation_from_mean_curve(episodes: pd.DataFrame, window: int = 10) -> pd.Se
         for seed, value in deviation.items():
             values[(variant, seed)] = float(value)
     return pd.Series(values).rename_axis(["variant", "seed"])
+
+
+def projected_train_seconds(probe: pd.DataFrame, episodes: int, steps_per_episode: float) -> float:
+    """Training seconds of an ``episodes``-episode run at the per-step cost of a shorter ``probe`` run.
+
+    ``probe`` is one run's episodes table (``length``, ``wall_s``: cumulative training wall-clock); the cost
+    per env step is its final wall-clock over its steps, and a run of ``episodes`` episodes of
+    ``steps_per_episode`` steps each costs that many steps at that rate.
+    """
+    if probe.empty:
+        raise ValueError("projected_train_seconds: the probe run has no episodes")
+    if episodes < 1 or not steps_per_episode > 0:
+        raise ValueError(
+            f"projected_train_seconds: episodes must be >= 1 and steps_per_episode > 0, got {episodes!r}, "
+            f"{steps_per_episode!r}"
+        )
+    seconds_per_step = float(probe["wall_s"].max()) / float(probe["length"].sum())
+    return seconds_per_step * episodes * steps_per_episode
