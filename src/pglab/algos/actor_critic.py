@@ -19,7 +19,7 @@ draw per step), the env reset with ``seed`` then without, test episode ``i`` wit
 Box-action envs one run at a time): the same algorithm and random streams, N runs in lockstep, on numpy twins of
 the env for CartPole-v1 and Acrobot-v1 (about 12x the single run's env steps per second at N = 5) and on one
 gymnasium env per run (:class:`GymLanes`) for the others, e.g. LunarLander-v3 (Box2D cannot be vectorised, the
-policies and updates can; ``benchmarks/actor_critic_throughput.py``).
+policies and updates can: about 9x at N = 5; ``benchmarks/actor_critic_throughput.py``).
 """
 
 from __future__ import annotations
@@ -227,7 +227,8 @@ class GymLanes:
 
     def __init__(self, env_id: str, n_envs: int) -> None:
         self.envs = [gym.make(env_id, disable_env_checker=True) for _ in range(n_envs)]
-        self.obs = np.zeros((n_envs, *self.envs[0].observation_space.shape), dtype=np.float32)
+        space = self.envs[0].observation_space  # its dtype, so observations reach the engine unrounded
+        self.obs = np.zeros((n_envs, *space.shape), dtype=space.dtype)
 
     def reset(self, rngs: list[np.random.Generator], mask: np.ndarray | None = None) -> np.ndarray:
         """Restart the lanes where ``mask`` (all if None), lane ``i`` drawing from ``rngs[i]``; return all obs."""
@@ -238,7 +239,7 @@ class GymLanes:
         return self.obs.copy()
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """Step every lane with its action; ``(obs float32, reward, terminated, truncated)``, one row per lane."""
+        """Step every lane with its action; ``(obs, reward, terminated, truncated)``, one row per lane."""
         n = len(self.envs)
         reward, terminated, truncated = np.zeros(n), np.zeros(n, dtype=bool), np.zeros(n, dtype=bool)
         for i, (env, a) in enumerate(zip(self.envs, action.tolist(), strict=True)):
