@@ -20,6 +20,7 @@ operating system schedules the processes). The defaults are SB3 ``A2C``'s (n_ste
 from __future__ import annotations
 
 import math
+import os
 import queue as queue_module
 import time
 from dataclasses import dataclass
@@ -111,16 +112,16 @@ def a2c_loss(
     obs: torch.Tensor,
     actions: torch.Tensor,
     returns: torch.Tensor,
-    value_coef: float,
-    entropy_coef: float,
+    vf_coef: float,
+    ent_coef: float,
 ) -> torch.Tensor:
-    """SB3 A2C's loss on one batch: policy gradient + value_coef · MSE − entropy_coef · entropy (means)."""
+    """SB3 A2C's loss on one batch: policy gradient + vf_coef · MSE − ent_coef · entropy (means)."""
     values = model.value(obs)
     log_prob, entropy = model.log_prob_entropy(obs, actions)
     advantages = (returns - values).detach()
     policy_loss = -(advantages * log_prob).mean()
     value_loss = torch.nn.functional.mse_loss(returns, values)
-    return policy_loss + value_coef * value_loss - entropy_coef * entropy.mean()
+    return policy_loss + vf_coef * value_loss - ent_coef * entropy.mean()
 
 
 class SharedRMSprop:
@@ -161,11 +162,11 @@ class A3CConfig:
     """RMSprop step size (SB3 A2C)."""
     rms_alpha: float = 0.99
     """RMSprop smoothing constant (SB3 A2C)."""
-    rms_eps: float = 1e-5
-    """RMSprop epsilon (SB3 A2C's rms_prop_eps)."""
-    value_coef: float = 0.5
-    """Weight of the critic's squared error (SB3 A2C's vf_coef)."""
-    entropy_coef: float = 0.01
+    rms_prop_eps: float = 1e-5
+    """RMSprop epsilon (SB3 A2C)."""
+    vf_coef: float = 0.5
+    """Weight of the critic's squared error (SB3 A2C)."""
+    ent_coef: float = 0.01
     """Weight of the entropy bonus (Mnih et al. 2016; SB3's default is 0)."""
     max_grad_norm: float = 0.5
     """Gradient norm clip per update (SB3 A2C)."""
@@ -183,9 +184,9 @@ class A3CConfig:
         check_real(owner, "gamma", self.gamma, 0, 1)
         check_real(owner, "learning_rate", self.learning_rate, 0, low_open=True)
         check_real(owner, "rms_alpha", self.rms_alpha, 0, 1, high_open=True)
-        check_real(owner, "rms_eps", self.rms_eps, 0, low_open=True)
-        check_real(owner, "value_coef", self.value_coef, 0)
-        check_real(owner, "entropy_coef", self.entropy_coef, 0)
+        check_real(owner, "rms_prop_eps", self.rms_prop_eps, 0, low_open=True)
+        check_real(owner, "vf_coef", self.vf_coef, 0)
+        check_real(owner, "ent_coef", self.ent_coef, 0)
         check_real(owner, "max_grad_norm", self.max_grad_norm, 0, low_open=True)
         object.__setattr__(self, "hidden_sizes", check_widths(owner, "hidden_sizes", self.hidden_sizes))
         check_int(owner, "test_episodes", self.test_episodes, 0)
@@ -197,7 +198,9 @@ class A3CConfig:
         model = ActorCritic(int(np.prod(env.observation_space.shape)), env.action_space, self.hidden_sizes)
         env.close()
         model.share_memory()
-        optimizer = SharedRMSprop(list(model.parameters()), self.learning_rate, self.rms_alpha, self.rms_eps)
+        optimizer = SharedRMSprop(
+            list(model.parameters()), self.learning_rate, self.rms_alpha, self.rms_prop_eps
+        )
         return model, optimizer
 
     def learn(self, seed: int, model: ActorCritic, optimizer: SharedRMSprop) -> tuple[list[list[tuple]], int]:
@@ -226,13 +229,20 @@ class A3CConfig:
 
     def run(self, seed: int, progress: bool = False) -> RunResult:
         """Train (``progress`` is accepted for the CLI; workers report only their episodes), then test the
-        shared policy deterministically."""
+        shared policy deterministically. Records the 1-minute load average at the start, since the wall-clock
+        of asynchronous workers depends on how many cores are free."""
+        load_average_1min = os.getloadavg()[0]
         model, optimizer = self.build(seed)
         start = time.perf_counter()
         logs, env_steps = self.learn(seed, model, optimizer)
         train_wall = time.perf_counter() - start
         scalars, test_table = run_tests(model.act_deterministic, self.env_id, (), seed, self.test_episodes)
-        scalars.update(train_wall_s=train_wall, env_steps=float(env_steps), workers=float(self.workers))
+        scalars.update(
+            train_wall_s=train_wall,
+            env_steps=float(env_steps),
+            workers=float(self.workers),
+            load_average_1min=load_average_1min,
+        )
         return RunResult(episodes=_merge_logs(logs), tables={"test": test_table}, scalars=scalars)
 
 
@@ -332,8 +342,8 @@ def _act_and_learn(rank, config, seed, shared, optimizer, counter, start) -> lis
             torch.as_tensor(np.array(seg_obs), dtype=torch.float32),
             torch.stack(seg_actions),
             torch.as_tensor(returns, dtype=torch.float32),
-            config.value_coef,
-            config.entropy_coef,
+            config.vf_coef,
+            config.ent_coef,
         )
         local.zero_grad()
         loss.backward()
