@@ -84,10 +84,18 @@ nb = start_notebook("continuous_control_003")
 out, claims = nb.out, nb.claims
 notebook_start = time.perf_counter()
 
+
 # %%
 def recent(n: int) -> pd.DataFrame:
     """The last ``n`` claims checked, for display right after the measurement they use."""
     return claims.frame().tail(n)[["id", "measured", "verdict"]]
+
+
+def verdict(claim_id: str) -> str:
+    """A recorded claim's verdict with its n and interval, for prose."""
+    c = next(c for c in claims.items if c.id == claim_id)
+    ci = f", 95% CI [{c.interval[0]:.4g}, {c.interval[1]:.4g}]" if c.interval else ""
+    return f"*{c.verdict}* (n = {c.n}{ci})"
 
 
 def reached_label(steps: float) -> float | str:
@@ -658,6 +666,200 @@ reproduce(
 recent(2)
 
 # %% [markdown]
+# ## 6. A3C: asynchronous actor-learners (seed 003 slide 40)
+# A3C (Mnih et al. 2016) runs several actor-learners, each with its own environment and a local copy of the
+# networks; each acts for `n_steps` steps, computes the n-step advantage gradient of
+# −log π(a|s) A − c_e H[π] + c_v (R − V(s))² and applies it to the *shared* parameters with a shared RMSprop,
+# asynchronously (Hogwild: no lock) and with no replay buffer. `pglab.algos.a3c` implements it with
+# torch.multiprocessing; with one worker an update equals a synchronous A2C step computed by hand (unit test).
+# The reference is Stable-Baselines3's A2C, the synchronous variant, at the same settings (RMSprop 7e-4,
+# n-step returns, entropy bonus 0.01, 64-64 tanh networks).
+#
+# Three claims on CartPole-v1, declared here before any A3C run. **The return bar** is CartPole-v0's
+# `reward_threshold`, 195 (Gymnasium's registry: the classic "solved" bar). CartPole-v1's own 475 is out of
+# reach at this budget: in the tuning runs below (and the integrator's earlier trials) no variant's mean test
+# return reached it at 40k steps. "Learns" is a test return above that bar; "faster" is the wall-clock to the
+# first episode at which the mean of the last `A3C_WINDOW` training episodes reaches it (a run that never gets
+# there is censored at its own training time); "like A2C" is the final training return (mean of the last 10%
+# of episodes, `pglab.stats.final_performance`) within ±50 of SB3's A2C, the project's ±10% of CartPole's
+# 500 maximum (`PGLAB_MARGIN` of ppo_vs_sac_002). **This machine has 2 cores** (shared with other jobs, so
+# each run records the 1-minute load average at its start); the A3C runs train one at a time
+# (`workers=1` in `run_sweep`), so a 2-worker run has both cores to itself as far as this notebook goes.
+
+# %%
+import os
+
+import gymnasium as gym
+
+from pglab.algos.a3c import A3CConfig
+from pglab.algos.sb3 import SB3A2CConfig
+from pglab.analysis.continuous_control_003 import wall_clock_to_threshold
+from pglab.stats import final_performance
+
+A3C_SEEDS = scaled(smoke=2, default=10, paper=20)  # runs per arm (seeds 0, 1, ...)
+A3C_STEPS = scaled(smoke=1_000, default=40_000, paper=100_000)  # env steps per run, summed over workers
+A3C_TEST_EPISODES = scaled(smoke=2, default=20, paper=100)  # deterministic test episodes per run
+A3C_TUNING_SEEDS = scaled(smoke=[10_000], default=[10_000, 10_001], paper=[10_000, 10_001])
+A3C_WINDOW = 10  # training episodes in the moving average of the wall-clock claim
+CARTPOLE_BAR = gym.spec("CartPole-v0").reward_threshold  # 195: Gymnasium's "solved" bar for CartPole
+A3C_2, A3C_1, A2C = "A3C, 2 workers", "A3C, 1 worker", "SB3 A2C"
+
+# %%
+PLANNED.update(
+    {
+        "a3c_learns_without_replay": (
+            "seed 003 slide 40; Mnih et al. 2016 (A3C)",
+            "asynchronous actor-learners (A3C, 2 workers) learn CartPole-v1 without a replay buffer"
+            " (mean test return above the bar)",
+            Threshold(
+                CARTPOLE_BAR, "CartPole-v0's reward_threshold (Gymnasium); v1's 475 is out of this budget"
+            ),
+        ),
+        "a3c_two_workers_faster": (
+            "seed 003 slide 40; Mnih et al. 2016 (speed-up with the number of actor-learners)",
+            f"wall-clock to a {A3C_WINDOW}-episode moving training return of the bar drops from 1 to 2"
+            " workers (this machine: 2 cores)",
+            Ordering(higher_is_better=False, statistic="median"),
+        ),
+        "a3c_data_efficiency_like_a2c": (
+            "seed 003 slide 40; Mnih et al. 2016 vs SB3's synchronous A2C",
+            "A3C (2 workers) is as data-efficient as A2C at matched env steps (final training return)",
+            Equivalence(
+                50.0, "±10% of CartPole-v1's 500 maximum (the project's tolerance, as in ppo_vs_sac_002)"
+            ),
+        ),
+    }
+)
+
+# %% [markdown]
+# **Tuning (seeds 10,000 and up only).** The defaults are SB3 A2C's; the integrator's earlier trials (same
+# seeds, 40k steps) tried two changes, a smaller learning rate and longer segments. They are re-run here with
+# this code (2 workers) and every variant is shown; the variant with the highest mean test return is used for
+# all three arms, A2C included, so the arms differ only in (a)synchrony and the number of workers.
+
+# %%
+A3C_TRIALS = {"defaults": {}, "learning_rate 3e-4": {"learning_rate": 3e-4}, "n_steps 20": {"n_steps": 20}}
+a3c_base = dict(total_timesteps=A3C_STEPS, test_episodes=A3C_TEST_EPISODES)
+tuning = run_sweep(
+    {name: A3CConfig(workers=2, **a3c_base, **change) for name, change in A3C_TRIALS.items()},
+    seeds=A3C_TUNING_SEEDS,
+    workers=1,
+    progress=False,
+    desc="A3C tuning",
+)
+nb.record_runs("CartPole-v1, A3C tuning (seeds >= 10,000)", tuning)
+tuning_table = tuning.scalars.pivot(index="variant", columns="seed", values="test_mean_return")
+tuning_table["mean"] = tuning_table.mean(axis=1)
+chosen = str(tuning_table["mean"].idxmax())
+print(tuning_table.round(1).to_string())
+print(f"chosen: {chosen} {A3C_TRIALS[chosen]}")
+
+# %%
+a3c_arms = {  # the same hyperparameters in every arm; run one at a time so a 2-worker run has both cores
+    A3C_2: A3CConfig(workers=2, **a3c_base, **A3C_TRIALS[chosen]),
+    A3C_1: A3CConfig(workers=1, **a3c_base, **A3C_TRIALS[chosen]),
+    A2C: SB3A2CConfig(**a3c_base, **A3C_TRIALS[chosen]),
+}
+a3c_sweep = run_sweep(a3c_arms, seeds=range(A3C_SEEDS), workers=1, progress=False, desc="A3C vs A2C")
+nb.record_runs("CartPole-v1, A3C (1 and 2 workers) and SB3 A2C", a3c_sweep)
+a3c_episodes = a3c_sweep.episodes
+a3c_scalars = a3c_sweep.scalars.set_index(["variant", "seed"])
+a3c_cpu_s = a3c_scalars["train_wall_s"] * a3c_scalars["workers"].fillna(1.0)  # core-seconds, at most
+print(f"trained {a3c_sweep.trained} runs now, {len(a3c_sweep.runs) - a3c_sweep.trained} from the store")
+print(
+    a3c_scalars.groupby("variant", sort=False)[
+        ["test_mean_return", "train_wall_s", "env_steps", "load_average_1min"]
+    ]
+    .mean()
+    .round(2)
+    .to_string()
+)
+
+# %%
+learning_curve(
+    a3c_episodes,
+    out / "a3c_learning_curves",
+    title="seed 003 slide 40: A3C (1 and 2 asynchronous workers) and SB3 A2C on CartPole-v1",
+    x="env_steps",
+    y="return",
+    window=A3C_WINDOW,
+    hue_order=list(a3c_arms),
+    max_return=CARTPOLE_BAR,
+    max_label="CartPole-v0 solved",
+    mark_best=False,
+    xlabel="environment steps (summed over workers)",
+    ylabel="training episode return",
+)
+a3c_wall = wall_clock_to_threshold(a3c_episodes, a3c_scalars["train_wall_s"], CARTPOLE_BAR, A3C_WINDOW)
+a3c_reached = a3c_wall.groupby("variant")["reached"].agg(["sum", "size"])
+wall_label = {v: f"{v}\n{a3c_reached.loc[v, 'sum']}/{a3c_reached.loc[v, 'size']} reached" for v in a3c_arms}
+bar_chart(
+    a3c_wall.assign(arm=a3c_wall["variant"].map(wall_label)),
+    out / "a3c_wall_clock",
+    title=f"seed 003 slide 40: wall-clock to a {A3C_WINDOW}-episode mean return of {CARTPOLE_BAR:g}",
+    x="arm",
+    y="censored_wall_s",
+    ylabel="wall-clock seconds (never reached: the run's training time)",
+    order=[wall_label[v] for v in a3c_arms],
+)
+print(a3c_wall.groupby("variant", sort=False)[["wall_s", "censored_wall_s", "env_steps"]].median().round(1))
+
+# %%
+a3c_test = a3c_scalars["test_mean_return"]
+reproduce(
+    "a3c_learns_without_replay",
+    PLANNED["a3c_learns_without_replay"][2].decide(runs_of(a3c_test, A3C_2), name=A3C_2),
+    measured={arm: float(runs_of(a3c_test, arm).mean()) for arm in a3c_arms},
+    figure="a3c_learning_curves",
+)
+a3c_censored = a3c_wall.set_index(["variant", "seed"])["censored_wall_s"]
+reproduce(
+    "a3c_two_workers_faster",
+    PLANNED["a3c_two_workers_faster"][2].decide(
+        runs_of(a3c_censored, A3C_2), runs_of(a3c_censored, A3C_1), names=(A3C_2, A3C_1)
+    ),
+    measured={
+        **{f"median s, {arm}": float(np.median(runs_of(a3c_censored, arm))) for arm in (A3C_1, A3C_2)},
+        **{f"reached, {arm}": int(a3c_reached.loc[arm, "sum"]) for arm in (A3C_1, A3C_2)},
+        "mean 1-min load at start": float(a3c_scalars["load_average_1min"].mean()),
+    },
+    figure="a3c_wall_clock",
+)
+a3c_final = final_performance(a3c_episodes)
+reproduce(
+    "a3c_data_efficiency_like_a2c",
+    PLANNED["a3c_data_efficiency_like_a2c"][2].decide(
+        runs_of(a3c_final, A3C_2), b=runs_of(a3c_final, A2C), names=(A3C_2, A2C)
+    ),
+    measured={arm: float(runs_of(a3c_final, arm).mean()) for arm in a3c_arms},
+    figure="a3c_learning_curves",
+)
+recent(3)
+
+# %%
+load = a3c_scalars["load_average_1min"].dropna()
+first_episode_s = a3c_episodes[a3c_episodes["episode"] == 0].groupby("variant")["wall_s"].median()
+markdown(
+    f"**A3C, measured** ({A3C_SEEDS} runs per arm, {A3C_STEPS:,} env steps each, hyperparameters"
+    f" `{chosen}` from the tuning seeds). Mean test return: "
+    + ", ".join(f"{arm} {runs_of(a3c_test, arm).mean():.0f}" for arm in a3c_arms)
+    + f" (bar {CARTPOLE_BAR:g}): learns without replay {verdict('a3c_learns_without_replay')}. Median"
+    f" wall-clock to a {A3C_WINDOW}-episode mean of {CARTPOLE_BAR:g}: "
+    + ", ".join(f"{arm} {np.median(runs_of(a3c_censored, arm)):.1f} s" for arm in (A3C_1, A3C_2))
+    + f": two workers faster {verdict('a3c_two_workers_faster')}. This machine has {os.cpu_count()} cores,"
+    f" shared with other jobs: the 1-minute load average at the start of the A3C runs was {load.min():.1f}"
+    f" to {load.max():.1f} (median {load.median():.1f}), so a 2-worker run rarely had two free cores, and the"
+    " wall-clock (which includes starting the worker processes: the first episode ends after a median of"
+    + ", ".join(f" {first_episode_s[arm]:.1f} s ({arm})" for arm in (A3C_1, A3C_2))
+    + ") says as much about the load as about A3C."
+    " Final training return, A3C with 2 workers against SB3's A2C at matched env steps: "
+    + ", ".join(f"{arm} {runs_of(a3c_final, arm).mean():.0f}" for arm in (A3C_2, A2C))
+    + f", {verdict('a3c_data_efficiency_like_a2c')}. Training cost of this section: at most"
+    f" {a3c_cpu_s.sum():.0f} core-seconds (wall-clock × workers)."
+)
+
+
+# %% [markdown]
 # ## Claims
 
 # %%
@@ -692,14 +894,6 @@ markdown(
 # %%
 final_means = scalars.groupby("variant")["final_eval_return"].mean()
 match_claim, corr_claim = said["ddpg_matches_sb3"], said["qprop_variance_in_runs"]
-
-
-def verdict(claim_id: str) -> str:
-    c = said[claim_id]
-    ci = f", 95% CI [{c.interval[0]:.4g}, {c.interval[1]:.4g}]" if c.interval else ""
-    return f"*{c.verdict}* (n = {c.n}{ci})"
-
-
 markdown(
     f"**Learning, at default scale ({SEEDS} seeds per method; {MATCH_SEEDS} for the two DDPGs).** Median env"
     f" steps to −200: {', '.join(f'{k} {reached_label(v)}' for k, v in reach_summary['median_steps'].items())};"
@@ -737,5 +931,5 @@ markdown(
 #
 # **Not checked.** The lecture's MuJoCo tasks (1M-step runs are out of a CPU budget), MountainCarContinuous-v0
 # (an exploration problem: the zoo's DDPG needs Ornstein-Uhlenbeck noise and 300k steps), SB3's TD3/SAC
-# (≈ 300 s of CPU per 20k-step Pendulum run, reference §2.4) and A3C: its asynchronous Hogwild updates are not
-# reproduced; Stable-Baselines3's A2C is the synchronous variant and plays no role in the claims here.
+# (≈ 300 s of CPU per 20k-step Pendulum run, reference §2.4), and A3C on the continuous cart-pole or
+# Pendulum (section 6 measures it on CartPole-v1 only, against SB3's A2C, within its CPU budget).

@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import inspect
 import math
 
 import gymnasium as gym
 import numpy as np
 import pytest
 import torch
+from stable_baselines3 import A2C
 from stable_baselines3.common.buffers import RolloutBuffer
 
 from pglab.algos.a3c import A3CConfig, ActorCritic, n_step_returns, worker_seed
@@ -113,9 +115,28 @@ def test_continuous_actions_run():
     assert len(result.episodes) == 2 and result.episodes["length"].tolist() == [200, 200]
 
 
+def test_defaults_are_sb3_a2c_constructor_defaults_under_its_names():
+    """One name per idea: the fields A3C shares with SB3's A2C (and pglab's SB3A2CConfig) carry SB3's names and
+    SB3's defaults, read from ``A2C.__init__``; only the entropy bonus is Mnih et al.'s 0.01 (SB3: 0)."""
+    sb3 = inspect.signature(A2C.__init__).parameters
+    config = A3CConfig()
+    for name in ("learning_rate", "n_steps", "gamma", "vf_coef", "max_grad_norm", "rms_prop_eps"):
+        assert getattr(config, name) == sb3[name].default, name
+    assert config.ent_coef == 0.01 and sb3["ent_coef"].default == 0.0
+
+
+def test_run_records_the_load_average_at_its_start(monkeypatch):
+    monkeypatch.setattr("pglab.algos.a3c.os.getloadavg", lambda: (1.25, 0.5, 0.25))
+    result = A3CConfig(workers=1, total_timesteps=50, test_episodes=1).run(0)
+    assert result.scalars["load_average_1min"] == 1.25
+
+
 @pytest.mark.parametrize(
     ("field", "value", "message"),
     [
+        ("ent_coef", -0.1, "A3CConfig.ent_coef must be"),
+        ("vf_coef", -1.0, "A3CConfig.vf_coef must be"),
+        ("rms_prop_eps", 0.0, "A3CConfig.rms_prop_eps must be"),
         ("workers", 0, "A3CConfig.workers must be an int in"),
         ("n_steps", 0, "A3CConfig.n_steps must be an int >= 1"),
         ("gamma", 1.5, "A3CConfig.gamma must be in"),

@@ -111,3 +111,38 @@ def full_step_share(updates: pd.DataFrame) -> pd.Series:
     KL boundary by the quadratic model, was accepted (``step_fraction`` 1 and ``accepted``)."""
     first = (updates["step_fraction"] == 1.0) & (updates["accepted"] == 1.0)
     return first.groupby(updates["variant"]).mean()
+
+
+# --- A3C (seed 003 slide 40): wall-clock to a return threshold
+
+
+def wall_clock_to_threshold(
+    episodes: pd.DataFrame, train_wall_s: pd.Series, threshold: float, window: int
+) -> pd.DataFrame:
+    """Per run (``variant``, ``seed``): the wall-clock seconds (``wall_s`` of the episode table) at the end of the
+    first episode whose mean return over the last ``window`` episodes (a full window) is >= ``threshold``.
+
+    A run that never gets there is censored at its training time ``train_wall_s[(variant, seed)]``, so it counts
+    as at least as slow as it was allowed to be. Columns: variant, seed, wall_s and env_steps (NaN if never
+    reached), reached, censored_wall_s (wall_s, else the run's training time).
+    """
+    if window < 1:
+        raise ValueError(f"wall_clock_to_threshold: window must be an int >= 1, got {window!r}")
+    rows = []
+    for (variant, seed), run in episodes.groupby(["variant", "seed"], sort=False):
+        run = run.sort_values("episode")
+        moving = run["return"].rolling(window, min_periods=window).mean()
+        hits = run.loc[moving >= threshold]
+        reached = bool(len(hits))
+        wall = float(hits["wall_s"].iloc[0]) if reached else math.nan
+        rows.append(
+            {
+                "variant": variant,
+                "seed": seed,
+                "wall_s": wall,
+                "env_steps": float(hits["env_steps"].iloc[0]) if reached else math.nan,
+                "reached": reached,
+                "censored_wall_s": wall if reached else float(train_wall_s.loc[(variant, seed)]),
+            }
+        )
+    return pd.DataFrame(rows)
