@@ -676,11 +676,11 @@ recent(2)
 # n-step returns, entropy bonus 0.01, 64-64 tanh networks).
 #
 # Three claims on CartPole-v1, declared here before any A3C run. **The return bar** is CartPole-v0's
-# `reward_threshold`, 195 (Gymnasium's registry: the classic "solved" bar). CartPole-v1's own 475 is out of
-# reach at this budget: in the tuning runs below (and the integrator's earlier trials) no variant's mean test
-# return reached it at 40k steps. "Learns" is a test return above that bar; "faster" is the wall-clock to the
-# first episode at which the mean of the last `A3C_WINDOW` training episodes reaches it (a run that never gets
-# there is censored at its own training time); "like A2C" is the final training return (mean of the last 10%
+# `reward_threshold`, 195 (Gymnasium's registry: the classic "solved" bar). CartPole-v1's own 475 needs more
+# than this budget of 40k env steps per run (the integrator's earlier trials at 40k steps stayed below it on
+# average; the tuning runs below show the same). "Learns" is a test return above that bar; "faster" is the
+# wall-clock to the first episode at which the mean of the last `A3C_WINDOW` training episodes reaches it (a
+# run that never gets there is censored at its own training time); "like A2C" is the final training return (mean of the last 10%
 # of episodes, `pglab.stats.final_performance`) within ±50 of SB3's A2C, the project's ±10% of CartPole's
 # 500 maximum (`PGLAB_MARGIN` of ppo_vs_sac_002). **This machine has 2 cores** (shared with other jobs, so
 # each run records the 1-minute load average at its start); the A3C runs train one at a time
@@ -752,7 +752,11 @@ tuning_table = tuning.scalars.pivot(index="variant", columns="seed", values="tes
 tuning_table["mean"] = tuning_table.mean(axis=1)
 chosen = str(tuning_table["mean"].idxmax())
 print(tuning_table.round(1).to_string())
-print(f"chosen: {chosen} {A3C_TRIALS[chosen]}")
+markdown(
+    f"Tuning: the highest mean test return over seeds {', '.join(map(str, A3C_TUNING_SEEDS))} is"
+    f" {tuning_table['mean'].max():.0f}, by `{chosen}` ({A3C_TRIALS[chosen] or 'the defaults'}), against"
+    f" CartPole-v1's reward_threshold {gym.spec('CartPole-v1').reward_threshold:g}."
+)
 
 # %%
 a3c_arms = {  # the same hyperparameters in every arm; run one at a time so a 2-worker run has both cores
