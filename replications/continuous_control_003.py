@@ -1033,6 +1033,8 @@ markdown(
 # 500 maximum (`PGLAB_MARGIN` of ppo_vs_sac_002). **This machine has 2 cores** (shared with other jobs, so
 # each run records the 1-minute load average at its start); the A3C runs train one at a time
 # (`workers=1` in `run_sweep`), so a 2-worker run has both cores to itself as far as this notebook goes.
+# A wall-clock comparison on a busy machine measures the load, so the timing claim is decided only if the
+# median 1-minute load average at the runs' start is at most the number of cores; otherwise it is inconclusive.
 
 # %%
 import os
@@ -1042,7 +1044,7 @@ import gymnasium as gym
 from pglab.algos.a3c import A3CConfig
 from pglab.algos.sb3 import SB3A2CConfig
 from pglab.analysis.continuous_control_003 import wall_clock_to_threshold
-from pglab.stats import final_performance
+from pglab.stats import final_performance, valid_only_if
 
 A3C_SEEDS = scaled(smoke=2, default=10, paper=20)  # runs per arm (seeds 0, 1, ...)
 A3C_STEPS = scaled(smoke=1_000, default=40_000, paper=100_000)  # env steps per run, summed over workers
@@ -1051,6 +1053,7 @@ A3C_TUNING_SEEDS = scaled(smoke=[10_000], default=[10_000, 10_001], paper=[10_00
 A3C_WINDOW = 10  # training episodes in the moving average of the wall-clock claim
 CARTPOLE_BAR = gym.spec("CartPole-v0").reward_threshold  # 195: Gymnasium's "solved" bar for CartPole
 A3C_2, A3C_1, A2C = "A3C, 2 workers", "A3C, 1 worker", "SB3 A2C"
+CORES = os.cpu_count()  # wall-clock is compared only if the runs found the machine free (see the claim)
 
 # %%
 PLANNED.update(
@@ -1165,10 +1168,15 @@ reproduce(
     figure="a3c_learning_curves",
 )
 a3c_censored = a3c_wall.set_index(["variant", "seed"])["censored_wall_s"]
+idle = a3c_scalars["load_average_1min"].median() <= CORES  # the validity condition declared with the claim
 reproduce(
     "a3c_two_workers_faster",
-    PLANNED["a3c_two_workers_faster"][2].decide(
-        runs_of(a3c_censored, A3C_2), runs_of(a3c_censored, A3C_1), names=(A3C_2, A3C_1)
+    valid_only_if(
+        PLANNED["a3c_two_workers_faster"][2].decide(
+            runs_of(a3c_censored, A3C_2), runs_of(a3c_censored, A3C_1), names=(A3C_2, A3C_1)
+        ),
+        bool(idle),
+        f"the median 1-min load average at the runs' start is at most the {CORES} cores",
     ),
     measured={
         **{f"median s, {arm}": float(np.median(runs_of(a3c_censored, arm))) for arm in (A3C_1, A3C_2)},

@@ -18,6 +18,7 @@ from pglab.stats import (
     final_performance,
     iqm,
     runs_of,
+    valid_only_if,
 )
 
 REPS = 600  # Monte Carlo replications: SE of a 95% coverage estimate = sqrt(.95*.05/600) ≈ 0.89%
@@ -116,6 +117,17 @@ def test_all_of_takes_the_deciding_part():
     assert all_of([yes, yes]).verdict == REPRODUCED
     assert all_of([yes, maybe]).verdict == INCONCLUSIVE
     assert all_of([maybe, no]).verdict == NOT_REPRODUCED and all_of([maybe, no]).interval == no.interval
+
+
+def test_an_invalid_measurement_is_inconclusive_whatever_it_shows():
+    yes = Threshold(0, "x").decide([5.0, 6.0, 7.0])
+    kept, voided = (
+        valid_only_if(yes, True, "the machine was idle"),
+        valid_only_if(yes, False, "the machine was idle"),
+    )
+    assert kept.verdict == REPRODUCED and voided.verdict == INCONCLUSIVE
+    assert kept.interval == voided.interval == yes.interval and voided.estimate == yes.estimate
+    assert kept.rule.endswith("decided only if the machine was idle") and "it was not" in voided.rule
 
 
 def test_iqm_and_final_performance_by_hand():

@@ -18,7 +18,7 @@ from __future__ import annotations
 import math
 import warnings
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import pandas as pd
@@ -277,6 +277,18 @@ def all_of(decisions: Sequence[Decision], rule: str | None = None) -> Decision:
         pick, verdict = decisions[0], REPRODUCED
     text = rule or " AND ".join(d.rule for d in decisions)
     return Decision(verdict, pick.estimate, pick.interval, min(d.n for d in decisions), text)
+
+
+def valid_only_if(decision: Decision, valid: bool, condition: str) -> Decision:
+    """``decision`` if its measurement was valid, else the same estimate and interval as inconclusive.
+
+    For a rule that is only meaningful under a condition stated with the claim (e.g. wall-clock compared only
+    on a machine that was not busy): ``condition`` is added to the rule's text either way.
+    """
+    rule = f"{decision.rule}; decided only if {condition}"
+    if valid:
+        return replace(decision, rule=rule)
+    return replace(decision, verdict=INCONCLUSIVE, rule=f"{rule} (it was not, so inconclusive)")
 
 
 def final_performance(
