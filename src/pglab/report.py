@@ -46,7 +46,7 @@ CLAIM_FIELDS = ("id", "source", "statement", "expected", "measured", "verdict")
 OPTIONAL_CLAIM_FIELDS = ("n", "rule", "interval", "figure")
 SCALE_NOTES = {
     "smoke": "CI smoke budgets; numbers are not meaningful.",
-    "default": "budgets chosen so every claim can be checked within minutes.",
+    "default": "budgets chosen so every claim can be checked on one machine (some at the source's own protocol).",
     "paper": "the source documents' own protocols.",
 }
 
