@@ -1206,12 +1206,17 @@ markdown(
     + f" (bar {CARTPOLE_BAR:g}): learns without replay {verdict('a3c_learns_without_replay')}. Median"
     f" wall-clock to a {A3C_WINDOW}-episode mean of {CARTPOLE_BAR:g}: "
     + ", ".join(f"{arm} {np.median(runs_of(a3c_censored, arm)):.1f} s" for arm in (A3C_1, A3C_2))
-    + f": two workers faster {verdict('a3c_two_workers_faster')}. This machine has {os.cpu_count()} cores,"
-    f" shared with other jobs: the 1-minute load average at the start of the A3C runs was {load.min():.1f}"
-    f" to {load.max():.1f} (median {load.median():.1f}), so a 2-worker run rarely had two free cores, and the"
-    " wall-clock (which includes starting the worker processes: the first episode ends after a median of"
+    + f": two workers faster {verdict('a3c_two_workers_faster')}. This machine has {CORES} cores; the 1-minute"
+    f" load average at the start of the A3C runs was {load.min():.1f} to {load.max():.1f} (median"
+    f" {load.median():.1f}), "
+    + (
+        "so the runs had the machine to themselves"
+        if idle
+        else "so a 2-worker run rarely had two free cores and its wall-clock measures the load as much as A3C"
+    )
+    + ". The wall-clock includes starting the worker processes (the first episode ends after a median of"
     + ", ".join(f" {first_episode_s[arm]:.1f} s ({arm})" for arm in (A3C_1, A3C_2))
-    + ") says as much about the load as about A3C."
+    + ")."
     " Final training return, A3C with 2 workers against SB3's A2C at matched env steps: "
     + ", ".join(f"{arm} {runs_of(a3c_final, arm).mean():.0f}" for arm in (A3C_2, A2C))
     + f", {verdict('a3c_data_efficiency_like_a2c')}. Training cost of this section: at most"
