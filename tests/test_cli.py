@@ -317,3 +317,21 @@ def test_every_argument_has_a_help_text():
 
     missing = [a.dest for a in walk(build_parser()) if not a.help or a.help == argparse.SUPPRESS]
     assert missing == []
+
+
+def test_show_piped_into_a_reader_that_leaves_early_ends_quietly(env, tmp_path):
+    """`pglab show | head -1`: the closed pipe ends the command with status 141 and no traceback."""
+    log = tmp_path / "log"
+    for seed in range(3):
+        assert pglab_cli("run", TOY, "--set", f"log={log}", "--seed", str(seed), env=env).returncode == 0
+    show = subprocess.Popen(
+        [sys.executable, "-m", "pglab", "show", "CountingConfig"],
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+    )
+    show.stdout.readline()
+    show.stdout.close()  # the reader leaves after one line, before the rest is written
+    _, stderr = show.communicate(timeout=120)
+    assert show.returncode == 141, stderr.decode()
+    assert stderr.decode() == ""

@@ -12,6 +12,7 @@ import ast
 import dataclasses
 import importlib
 import inspect
+import os
 import pkgutil
 import runpy
 import sys
@@ -293,7 +294,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
 
 def _cmd_report(args: argparse.Namespace) -> int:
     from pglab.experiment import validate_scale
-    from pglab.report import build, discover, report_dir
+    from pglab.report import build, discover
 
     with _user_input():
         scale = validate_scale(args.scale)
@@ -303,7 +304,6 @@ def _cmd_report(args: argparse.Namespace) -> int:
         if unknown:
             raise UserError(f"--only: unknown notebook(s) {unknown}; known: {known}")
     failed = build(scale, args.only, args.force, args.cell_timeout, args.notebook_timeout)
-    print(f"[pglab report] wrote {report_dir(scale) / 'README.md'}; {failed} notebook(s) failed")
     return 1 if failed else 0
 
 
@@ -468,6 +468,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             "pglab: interrupted; finished runs are kept, a rerun trains only what is missing", file=sys.stderr
         )
         return 130
+    except BrokenPipeError:  # the reader left (e.g. `pglab show | head`): stop quietly, as `ls | head` does
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # so the exit flush cannot fail again
+        return 141  # 128 + SIGPIPE, the shell's status for a command killed by a closed pipe
 
 
 if __name__ == "__main__":
