@@ -45,9 +45,36 @@ def test_n_step_returns_by_hand():
     assert returns.tolist() == [1 + 0.5 * 2, 2.0, 3 + 0.5 * 10]
 
 
-def test_one_worker_update_equals_an_a2c_step_by_hand():
+def categorical_log_prob_entropy(hand: ActorCritic, x: torch.Tensor, actions: list) -> tuple:
+    """log π(a|s) and H[π(·|s)] of a softmax policy, written out: log π = logits − logsumexp(logits)."""
+    logits = hand.actor(x)
+    log_pi = logits - torch.logsumexp(logits, dim=1, keepdim=True)
+    chosen = log_pi[torch.arange(len(actions)), torch.tensor([int(a) for a in actions])]
+    return chosen, -(log_pi.exp() * log_pi).sum(1)
+
+
+def gaussian_log_prob_entropy(hand: ActorCritic, x: torch.Tensor, actions: list) -> tuple:
+    """log N(a; μ(s), σ²) = −(a − μ)²/(2σ²) − log σ − ½ log 2π and H = ½ + ½ log 2π + log σ, summed over the
+    action's dimensions; ``a`` is the sampled (unclipped) action, as SB3 stores it."""
+    mean, log_std = hand.actor(x), hand.log_std
+    a = torch.stack(actions)
+    log_prob = -((a - mean) ** 2) / (2 * torch.exp(2 * log_std)) - log_std - 0.5 * math.log(2 * math.pi)
+    entropy = (0.5 + 0.5 * math.log(2 * math.pi) + log_std).expand_as(mean)
+    return log_prob.sum(1), entropy.sum(1)
+
+
+@pytest.mark.parametrize(
+    ("env_id", "log_prob_entropy"),
+    [
+        pytest.param("CartPole-v1", categorical_log_prob_entropy, id="categorical"),
+        pytest.param("pglab/ContinuousCartPole-v0", gaussian_log_prob_entropy, id="gaussian"),
+    ],
+)
+def test_one_worker_update_equals_an_a2c_step_by_hand(env_id, log_prob_entropy):
     """One segment of 4 steps with one worker == the A2C loss, gradient clip and RMSprop written out by hand."""
-    config = A3CConfig(workers=1, total_timesteps=4, n_steps=4, gamma=0.9, test_episodes=0, max_grad_norm=0.1)
+    config = A3CConfig(
+        env_id=env_id, workers=1, total_timesteps=4, n_steps=4, gamma=0.9, test_episodes=0, max_grad_norm=0.1
+    )
     seed = 3
     model, optimizer = config.build(seed)
     before = {k: v.clone() for k, v in model.state_dict().items()}
@@ -61,25 +88,26 @@ def test_one_worker_update_equals_an_a2c_step_by_hand():
     obs, _ = env.reset(seed=worker_seed(seed, 0))
     hand = ActorCritic(4, env.action_space, config.hidden_sizes)
     hand.load_state_dict(before)
+    discrete = isinstance(env.action_space, gym.spaces.Discrete)
     states, actions, rewards = [], [], []
     for _ in range(4):
         with torch.no_grad():
-            action = int(hand.distribution(torch.as_tensor(obs, dtype=torch.float32)).sample())
+            action = hand.distribution(torch.as_tensor(obs, dtype=torch.float32)).sample()
         states.append(obs)
         actions.append(action)
-        obs, reward, terminated, truncated, _ = env.step(action)
+        env_action = int(action) if discrete else np.clip(action.numpy().astype(np.float64), -1.0, 1.0)
+        obs, reward, terminated, truncated, _ = env.step(env_action)
         rewards.append(float(reward))
-        assert not (terminated or truncated)  # CartPole lasts more than 4 steps from any start
+        assert not (terminated or truncated)  # the cart-poles last more than 4 steps from any start
+    if not discrete:  # the seed samples an action outside the box: the log-prob is of the unclipped one
+        assert any(abs(float(a)) > 1.0 for a in actions)
     x = torch.as_tensor(np.array(states), dtype=torch.float32)
     with torch.no_grad():
         bootstrap = float(hand.value(torch.as_tensor(obs, dtype=torch.float32)))
     targets = torch.tensor(
         [sum(0.9**k * r for k, r in enumerate(rewards[t:])) + 0.9 ** (4 - t) * bootstrap for t in range(4)]
     )
-    logits = hand.actor(x)
-    log_pi = logits - torch.logsumexp(logits, dim=1, keepdim=True)
-    chosen = log_pi[torch.arange(4), torch.tensor(actions)]
-    entropy = -(log_pi.exp() * log_pi).sum(1)
+    chosen, entropy = log_prob_entropy(hand, x, actions)
     v = hand.critic(x)[:, 0]
     advantage = (targets - v).detach()
     loss = -(advantage * chosen).mean() + 0.5 * ((targets - v) ** 2).mean() - 0.01 * entropy.mean()
@@ -87,6 +115,7 @@ def test_one_worker_update_equals_an_a2c_step_by_hand():
     norm = math.sqrt(sum(float((g**2).sum()) for g in grads))
     scale = min(1.0, 0.1 / (norm + 1e-6))
     names = [name for name, _ in hand.named_parameters()]
+    assert ("log_std" in names) != discrete  # the Gaussian's log-std is a learned parameter, updated too
     for name, g in zip(names, grads, strict=True):
         g = g * scale
         expected = before[name] - 7e-4 * g / (torch.sqrt(0.01 * g * g) + 1e-5)  # first RMSprop step, α = 0.99

@@ -9,11 +9,19 @@ import pandas as pd
 import pytest
 from scipy import integrate, stats
 
+from pglab.stats import INCONCLUSIVE, REPRODUCED, Equivalence, Ordering, Threshold
 from pglab.analysis.continuous_control_003 import (
+    A2C,
+    A3C_1,
+    A3C_2,
     CosineBandit,
+    a3c_claims,
+    a3c_measurements,
+    best_trial,
     censored_steps,
     critic_bias_study,
     critic_features,
+    decide_a3c_claims,
     estimator_means,
     fit_critic,
     full_step_share,
@@ -232,3 +240,81 @@ def test_wall_clock_to_threshold_window_one_is_the_first_good_episode():
 def test_wall_clock_to_threshold_rejects_an_empty_window():
     with pytest.raises(ValueError, match="window must be an int >= 1, got 0"):
         wall_clock_to_threshold(_episodes("A", 0, [1.0], [1.0]), pd.Series({("A", 0): 1.0}), 1.0, 0)
+
+
+def test_a3c_claims_carry_the_given_bar_margin_and_ids():
+    planned = a3c_claims("pglab/ContinuousCartPole-v0", 195.0, "bar src", 50.0, "margin src", 10, "_ccp")
+    assert list(planned) == [
+        "a3c_learns_without_replay_ccp",
+        "a3c_two_workers_faster_ccp",
+        "a3c_data_efficiency_like_a2c_ccp",
+    ]
+    learns, faster, like_a2c = (rule for _, _, rule in planned.values())
+    assert learns == Threshold(195.0, "bar src")
+    assert faster == Ordering(higher_is_better=False, statistic="median")
+    assert like_a2c == Equivalence(50.0, "margin src")
+    assert all("pglab/ContinuousCartPole-v0" in statement for _, statement, _ in planned.values())
+    assert list(a3c_claims("CartPole-v1", 195.0, "b", 50.0, "m", 10)) == [
+        "a3c_learns_without_replay",
+        "a3c_two_workers_faster",
+        "a3c_data_efficiency_like_a2c",
+    ]
+    with pytest.raises(ValueError, match="window"):
+        a3c_claims("CartPole-v1", 195.0, "b", 50.0, "m", 0)
+
+
+def test_best_trial_is_the_highest_mean_over_seeds():
+    scalars = pd.DataFrame(
+        {
+            "variant": ["defaults", "defaults", "n_steps 20", "n_steps 20"],
+            "seed": [10_000, 10_001] * 2,
+            "test_mean_return": [100.0, 300.0, 250.0, 200.0],
+        }
+    )
+    table, chosen = best_trial(scalars)
+    assert chosen == "n_steps 20"  # means 200 and 225
+    assert table["mean"].tolist() == [200.0, 225.0] and list(table.index) == ["defaults", "n_steps 20"]
+
+
+def _a3c_sweep(load: float) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """Ten seeds per arm, ten episodes per run, window 1, bar 100: every run first reaches the bar at its last
+    episode, the 2-worker runs at 0.5 s per episode (5 s + 0.01 s × seed), the 1-worker ones at 1 s per episode
+    (10 s + 0.01 s × seed); A2C never does (censored at its 12 s). Final training return (last 10% = last
+    episode): 200 + s for A3C, 190 + s for A2C; test return 300 + s."""
+    frames, rows = [], []
+    for arm, per_episode, last in ((A3C_2, 0.5, 200.0), (A3C_1, 1.0, 200.0), (A2C, 1.0, 90.0)):
+        for s in range(10):
+            wall = [per_episode * (k + 1) + 0.01 * s for k in range(10)]
+            frames.append(_episodes(arm, s, [50.0] * 9 + [last + s], wall))
+            rows.append(
+                {"variant": arm, "seed": s, "test_mean_return": 300.0 + s, "train_wall_s": 12.0}
+                | {"load_average_1min": load}
+            )
+    return pd.concat(frames, ignore_index=True), pd.DataFrame(rows).set_index(["variant", "seed"])
+
+
+def test_decide_a3c_claims_by_hand():
+    planned = a3c_claims("CartPole-v1", 100.0, "bar src", 50.0, "margin src", 1, "_x")
+    episodes, scalars = _a3c_sweep(load=1.0)
+    m = a3c_measurements(episodes, scalars, bar=100.0, window=1)
+    (learns, d_learns, m_learns), (faster, d_faster, m_faster), (like, d_like, m_like) = decide_a3c_claims(
+        planned, m, cores=2, suffix="_x"
+    )
+    assert (learns, faster, like) == tuple(planned)
+    assert m_learns == {A3C_2: 304.5, A3C_1: 304.5, A2C: 304.5}
+    assert d_learns.verdict == REPRODUCED and d_learns.n == 10
+    assert m_faster["median s, A3C, 2 workers"] == pytest.approx(5.045)  # 5 s + 0.01 × median seed 4.5
+    assert m_faster["median s, A3C, 1 worker"] == pytest.approx(10.045)
+    assert m_faster["reached, A3C, 1 worker"] == 10 and m_faster["mean 1-min load at start"] == 1.0
+    assert d_faster.verdict == REPRODUCED and d_faster.estimate == pytest.approx(5.0)  # 1 worker − 2 workers
+    assert m_like == {A3C_2: 204.5, A3C_1: 204.5, A2C: 94.5}  # 110 apart: outside ±50
+    assert d_like.verdict != REPRODUCED and d_like.estimate == pytest.approx(110.0)
+
+
+def test_wall_clock_claim_is_inconclusive_on_a_busy_machine():
+    planned = a3c_claims("CartPole-v1", 100.0, "bar src", 50.0, "margin src", 1)
+    episodes, scalars = _a3c_sweep(load=3.0)
+    decisions = decide_a3c_claims(planned, a3c_measurements(episodes, scalars, 100.0, 1), cores=2)
+    timing = decisions[1][1]
+    assert timing.verdict == INCONCLUSIVE and timing.estimate == pytest.approx(5.0)
+    assert "at most the 2 cores" in timing.rule

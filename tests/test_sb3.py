@@ -19,6 +19,11 @@ SMALL = [
     pytest.param(SB3PPOConfig, SMALL_PPO, id="ppo-continuous-cartpole"),
     pytest.param(SB3SACConfig, SMALL_SAC, id="sac-continuous-cartpole"),
     pytest.param(SB3A2CConfig, dict(total_timesteps=300, test_episodes=2), id="a2c-cartpole"),
+    pytest.param(
+        SB3A2CConfig,
+        dict(env_id="pglab/ContinuousCartPole-v0", total_timesteps=300, test_episodes=2),
+        id="a2c-continuous-cartpole",
+    ),
 ]
 EPISODE_COLUMNS = ["episode", "env_steps", "return", "length"]
 

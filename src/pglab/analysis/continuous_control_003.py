@@ -13,6 +13,7 @@ import torch
 from torch import nn
 
 from pglab.algos.ddpg import dpg_objective
+from pglab.stats import Decision, Equivalence, Ordering, Threshold, final_performance, runs_of, valid_only_if
 from pglab.validation import check_choice, check_real
 
 
@@ -351,3 +352,131 @@ def wall_clock_to_threshold(
             }
         )
     return pd.DataFrame(rows)
+
+
+# ------------------------------------------------------------------------------------------------
+# Section 7: A3C's three claims (seed 003 slide 40), the same on every env
+# ------------------------------------------------------------------------------------------------
+
+#: The arms of the A3C claims, as the sweeps label them.
+A3C_2, A3C_1, A2C = "A3C, 2 workers", "A3C, 1 worker", "SB3 A2C"
+A3C_CLAIMS = ("a3c_learns_without_replay", "a3c_two_workers_faster", "a3c_data_efficiency_like_a2c")
+
+
+def a3c_claim_ids(suffix: str = "") -> tuple[str, str, str]:
+    """The ids of the three A3C claims on one env: learns, two workers faster, like A2C (``suffix`` appended)."""
+    return tuple(f"{claim}{suffix}" for claim in A3C_CLAIMS)
+
+
+def a3c_claims(
+    env_id: str,
+    bar: float,
+    bar_source: str,
+    margin: float,
+    margin_source: str,
+    window: int,
+    suffix: str = "",
+) -> dict[str, tuple[str, str, Threshold | Ordering | Equivalence]]:
+    """Seed 003 slide 40's three A3C claims on ``env_id``, as ``{id: (source, statement, rule)}``, declared before
+    any run: the 2-worker test return is above ``bar`` (from ``bar_source``); the median wall-clock to a
+    ``window``-episode moving training return of ``bar`` is lower with 2 workers than with 1; the 2-worker final
+    training return is within ±``margin`` (from ``margin_source``) of SB3 A2C's."""
+    if window < 1:
+        raise ValueError(f"a3c_claims: window must be an int >= 1, got {window!r}")
+    learns, faster, like_a2c = a3c_claim_ids(suffix)
+    return {
+        learns: (
+            "seed 003 slide 40; Mnih et al. 2016 (A3C)",
+            f"asynchronous actor-learners (A3C, 2 workers) learn {env_id} without a replay buffer"
+            " (mean test return above the bar)",
+            Threshold(bar, bar_source),
+        ),
+        faster: (
+            "seed 003 slide 40; Mnih et al. 2016 (speed-up with the number of actor-learners)",
+            f"on {env_id}, wall-clock to a {window}-episode moving training return of the bar drops from 1 to 2"
+            " workers (this machine: 2 cores)",
+            Ordering(higher_is_better=False, statistic="median"),
+        ),
+        like_a2c: (
+            "seed 003 slide 40; Mnih et al. 2016 vs SB3's synchronous A2C",
+            f"A3C (2 workers) is as data-efficient as A2C on {env_id} at matched env steps (final training return)",
+            Equivalence(margin, margin_source),
+        ),
+    }
+
+
+def best_trial(scalars: pd.DataFrame, value: str = "test_mean_return") -> tuple[pd.DataFrame, str]:
+    """The tuning table (``value`` per trial and seed, and its mean over seeds) and the trial with the highest
+    mean (the first listed on a tie)."""
+    table = scalars.pivot(index="variant", columns="seed", values=value)
+    table = table.reindex(pd.unique(scalars["variant"]))
+    table["mean"] = table.mean(axis=1)
+    return table, str(table["mean"].idxmax())
+
+
+@dataclass(frozen=True)
+class A3CMeasurements:
+    """The per-run numbers the A3C claims are decided on, indexed by (variant, seed)."""
+
+    test: pd.Series
+    """Mean deterministic test return."""
+    wall: pd.DataFrame
+    """:func:`wall_clock_to_threshold` of the runs (one row per run)."""
+    censored: pd.Series
+    """Wall-clock seconds to the bar, or the run's training time if it never got there."""
+    final: pd.Series
+    """Final training return (:func:`pglab.stats.final_performance`)."""
+    load: pd.Series
+    """1-minute load average at the run's start."""
+
+
+def a3c_measurements(episodes: pd.DataFrame, scalars: pd.DataFrame, bar: float, window: int) -> A3CMeasurements:
+    """Per-run summaries of an A3C-vs-A2C sweep (``scalars`` indexed by variant and seed)."""
+    wall = wall_clock_to_threshold(episodes, scalars["train_wall_s"], bar, window)
+    return A3CMeasurements(
+        test=scalars["test_mean_return"],
+        wall=wall,
+        censored=wall.set_index(["variant", "seed"])["censored_wall_s"],
+        final=final_performance(episodes),
+        load=scalars["load_average_1min"],
+    )
+
+
+def decide_a3c_claims(
+    planned: dict, m: A3CMeasurements, cores: int, suffix: str = ""
+) -> list[tuple[str, Decision, dict[str, float]]]:
+    """(id, decision, measured) of the three A3C claims with ``suffix`` from their declared rules in
+    ``planned``: the test return of 2 workers against the bar, the median wall-clock of 2 against 1 worker
+    (inconclusive unless the runs' median 1-minute load at start is at most ``cores``: a busy machine's
+    wall-clock measures the load), and the final training return of 2 workers against SB3 A2C."""
+    learns, faster, like_a2c = a3c_claim_ids(suffix)
+    arms = pd.unique(m.test.index.get_level_values("variant"))
+    reached = m.wall.groupby("variant")["reached"].sum()
+    timing = planned[faster][2].decide(
+        runs_of(m.censored, A3C_2), runs_of(m.censored, A3C_1), names=(A3C_2, A3C_1)
+    )
+    return [
+        (
+            learns,
+            planned[learns][2].decide(runs_of(m.test, A3C_2), name=A3C_2),
+            {arm: float(runs_of(m.test, arm).mean()) for arm in arms},
+        ),
+        (
+            faster,
+            valid_only_if(
+                timing,
+                bool(m.load.median() <= cores),
+                f"the median 1-min load average at the runs' start is at most the {cores} cores",
+            ),
+            {
+                **{f"median s, {arm}": float(np.median(runs_of(m.censored, arm))) for arm in (A3C_1, A3C_2)},
+                **{f"reached, {arm}": int(reached.loc[arm]) for arm in (A3C_1, A3C_2)},
+                "mean 1-min load at start": float(m.load.mean()),
+            },
+        ),
+        (
+            like_a2c,
+            planned[like_a2c][2].decide(runs_of(m.final, A3C_2), b=runs_of(m.final, A2C), names=(A3C_2, A2C)),
+            {arm: float(runs_of(m.final, arm).mean()) for arm in arms},
+        ),
+    ]
