@@ -217,6 +217,57 @@ PLANNED |= {
 
 
 # %% [markdown]
+# The A3C claims of section 7 (seed 003 slide 40: asynchronous actor-learners, Mnih et al. 2016), declared before
+# any run, the same three on CartPole-v1 and on the continuous cart-pole `pglab/ContinuousCartPole-v0` (seeds
+# 001/002's env: CartPole's physics and +1 reward with a force in [−1, 1] N, so a Gaussian policy), built by
+# one function (`pglab.analysis.continuous_control_003.a3c_claims`). **The return bar** on both is CartPole-v0's
+# `reward_threshold`, 195 (Gymnasium's registry: the classic "solved" bar of the cart-pole task). The envs' own
+# 475 (CartPole-v1's; pglab's registration of the continuous cart-pole copies it) is out of these budgets (the
+# integrator's earlier CartPole trials at 40k steps and this section's probes of the continuous cart-pole at
+# 30-50k steps, on tuning seeds 10,000-10,001 only, stayed below it on average). "Learns" is a mean test return
+# above the bar; "faster" is the wall-clock to the first episode at which the mean of the last `A3C_WINDOW`
+# training episodes reaches it (a run that never gets there is censored at its own training time); "like A2C"
+# is the final training return (mean of the last 10% of episodes, `pglab.stats.final_performance`) within
+# ±10% of the episode cap (500 steps, so ±50) of SB3's A2C, the project's tolerance (`PGLAB_MARGIN` of
+# ppo_vs_sac_002). **This machine has 2 cores** (shared with other jobs, so each run records the 1-minute load
+# average at its start); the A3C runs train one at a time, so a 2-worker run has both cores to itself as far as
+# this notebook goes. A wall-clock comparison on a busy machine measures the load, so the timing claim is
+# decided only if the median 1-minute load average at the runs' start is at most the number of cores;
+# otherwise it is inconclusive.
+
+# %%
+import os
+
+import gymnasium as gym
+
+from pglab.analysis.continuous_control_003 import a3c_claims
+
+A3C_SEEDS = scaled(smoke=2, default=10, paper=20)  # runs per arm (seeds 0, 1, ...), on each env
+A3C_STEPS = {  # env steps per run, summed over workers
+    "CartPole-v1": scaled(smoke=1_000, default=40_000, paper=100_000),
+    "pglab/ContinuousCartPole-v0": scaled(smoke=1_000, default=50_000, paper=100_000),  # budget from probes
+}
+A3C_TEST_EPISODES = scaled(smoke=2, default=20, paper=100)  # deterministic test episodes per run
+A3C_TUNING_SEEDS = scaled(smoke=[10_000], default=[10_000, 10_001], paper=[10_000, 10_001])
+A3C_WINDOW = 10  # training episodes in the moving average of the wall-clock claim
+CARTPOLE_BAR = gym.spec("CartPole-v0").reward_threshold  # 195: Gymnasium's "solved" bar for CartPole
+A3C_SUFFIX = {"CartPole-v1": "", "pglab/ContinuousCartPole-v0": "_continuous_cartpole"}  # claim/figure ids
+CORES = os.cpu_count()  # wall-clock is compared only if the runs found the machine free (see the claim)
+
+# %%
+for env_id, suffix in A3C_SUFFIX.items():
+    PLANNED |= a3c_claims(
+        env_id,
+        CARTPOLE_BAR,
+        f"CartPole-v0's reward_threshold (Gymnasium); {env_id}'s {gym.spec(env_id).reward_threshold:g} is out of this budget",
+        0.1 * gym.spec(env_id).max_episode_steps,
+        f"±10% of {env_id}'s 500-step maximum return (the project's tolerance, as in ppo_vs_sac_002)",
+        A3C_WINDOW,
+        suffix,
+    )
+
+
+# %% [markdown]
 # ## 1. NAF: a Q-function whose maximum over actions is known (slide 18)
 # Q-learning needs max_a Q(s, a), which is hard to compute when actions are continuous. NAF restricts the
 # advantage to a concave quadratic,
@@ -1019,208 +1070,188 @@ markdown(
 # networks; each acts for `n_steps` steps, computes the n-step advantage gradient of
 # −log π(a|s) A − c_e H[π] + c_v (R − V(s))² and applies it to the *shared* parameters with a shared RMSprop,
 # asynchronously (Hogwild: no lock) and with no replay buffer. `pglab.algos.a3c` implements it with
-# torch.multiprocessing; with one worker an update equals a synchronous A2C step computed by hand (unit test).
-# The reference is Stable-Baselines3's A2C, the synchronous variant, at the same settings (RMSprop 7e-4,
-# n-step returns, entropy bonus 0.01, 64-64 tanh networks).
+# torch.multiprocessing; with one worker an update equals a synchronous A2C step computed by hand (unit test,
+# for the categorical and the Gaussian policy). The reference is Stable-Baselines3's A2C, the synchronous
+# variant, at the same settings (RMSprop 7e-4, n-step returns, entropy bonus 0.01, 64-64 tanh networks; for Box
+# actions a state-independent log-std starting at 0, actions clipped to the box, the unclipped action's
+# log-probability in the loss). The claims were declared at the top, on CartPole-v1 (7a) and on the continuous
+# cart-pole (7b); both parts run the same code below.
 #
-# Three claims on CartPole-v1, declared here before any A3C run. **The return bar** is CartPole-v0's
-# `reward_threshold`, 195 (Gymnasium's registry: the classic "solved" bar). CartPole-v1's own 475 needs more
-# than this budget of 40k env steps per run (the integrator's earlier trials at 40k steps stayed below it on
-# average; the tuning runs below show the same). "Learns" is a test return above that bar; "faster" is the
-# wall-clock to the first episode at which the mean of the last `A3C_WINDOW` training episodes reaches it (a
-# run that never gets there is censored at its own training time); "like A2C" is the final training return (mean of the last 10%
-# of episodes, `pglab.stats.final_performance`) within ±50 of SB3's A2C, the project's ±10% of CartPole's
-# 500 maximum (`PGLAB_MARGIN` of ppo_vs_sac_002). **This machine has 2 cores** (shared with other jobs, so
-# each run records the 1-minute load average at its start); the A3C runs train one at a time
-# (`workers=1` in `run_sweep`), so a 2-worker run has both cores to itself as far as this notebook goes.
-# A wall-clock comparison on a busy machine measures the load, so the timing claim is decided only if the
-# median 1-minute load average at the runs' start is at most the number of cores; otherwise it is inconclusive.
+# **Tuning (seeds 10,000 and up only).** The defaults are SB3 A2C's; the integrator's earlier CartPole trials
+# (same seeds, 40k steps) tried two changes, a smaller learning rate and longer segments. They are run on each
+# env with this code (2 workers) and every variant is shown; the variant with the highest mean test return is
+# used for all three arms on that env, A2C included, so the arms differ only in (a)synchrony and the number of
+# workers.
 
 # %%
-import os
-
-import gymnasium as gym
-
 from pglab.algos.a3c import A3CConfig
 from pglab.algos.sb3 import SB3A2CConfig
-from pglab.analysis.continuous_control_003 import wall_clock_to_threshold
-from pglab.stats import final_performance, valid_only_if
+from pglab.analysis.continuous_control_003 import (
+    A2C,
+    A3C_1,
+    A3C_2,
+    a3c_claim_ids,
+    a3c_measurements,
+    best_trial,
+    decide_a3c_claims,
+)
 
-A3C_SEEDS = scaled(smoke=2, default=10, paper=20)  # runs per arm (seeds 0, 1, ...)
-A3C_STEPS = scaled(smoke=1_000, default=40_000, paper=100_000)  # env steps per run, summed over workers
-A3C_TEST_EPISODES = scaled(smoke=2, default=20, paper=100)  # deterministic test episodes per run
-A3C_TUNING_SEEDS = scaled(smoke=[10_000], default=[10_000, 10_001], paper=[10_000, 10_001])
-A3C_WINDOW = 10  # training episodes in the moving average of the wall-clock claim
-CARTPOLE_BAR = gym.spec("CartPole-v0").reward_threshold  # 195: Gymnasium's "solved" bar for CartPole
-A3C_2, A3C_1, A2C = "A3C, 2 workers", "A3C, 1 worker", "SB3 A2C"
-CORES = os.cpu_count()  # wall-clock is compared only if the runs found the machine free (see the claim)
+A3C_TRIALS = {"defaults": {}, "learning_rate 3e-4": {"learning_rate": 3e-4}, "n_steps 20": {"n_steps": 20}}
+A3C_ARMS = (A3C_2, A3C_1, A2C)
+
+
+def a3c_tuning(env_id: str) -> str:
+    """Train every trial of ``A3C_TRIALS`` (2 workers) on the tuning seeds; show them all; the best trial."""
+    base = dict(env_id=env_id, total_timesteps=A3C_STEPS[env_id], test_episodes=A3C_TEST_EPISODES)
+    tuning = run_sweep(
+        {name: A3CConfig(workers=2, **base, **change) for name, change in A3C_TRIALS.items()},
+        seeds=A3C_TUNING_SEEDS,
+        workers=1,
+        progress=False,
+        desc=f"A3C tuning, {env_id}",
+    )
+    nb.record_runs(f"{env_id}, A3C tuning (seeds >= 10,000)", tuning)
+    table, chosen = best_trial(tuning.scalars)
+    print(table.round(1).to_string())
+    markdown(
+        f"Tuning on {env_id}: the highest mean test return over seeds {', '.join(map(str, A3C_TUNING_SEEDS))}"
+        f" is {table['mean'].max():.0f}, by `{chosen}` ({A3C_TRIALS[chosen] or 'the defaults'}), against"
+        f" {env_id}'s reward_threshold {gym.spec(env_id).reward_threshold:g}."
+    )
+    return chosen
+
 
 # %%
-PLANNED.update(
-    {
-        "a3c_learns_without_replay": (
-            "seed 003 slide 40; Mnih et al. 2016 (A3C)",
-            "asynchronous actor-learners (A3C, 2 workers) learn CartPole-v1 without a replay buffer"
-            " (mean test return above the bar)",
-            Threshold(
-                CARTPOLE_BAR, "CartPole-v0's reward_threshold (Gymnasium); v1's 475 is out of this budget"
-            ),
-        ),
-        "a3c_two_workers_faster": (
-            "seed 003 slide 40; Mnih et al. 2016 (speed-up with the number of actor-learners)",
-            f"wall-clock to a {A3C_WINDOW}-episode moving training return of the bar drops from 1 to 2"
-            " workers (this machine: 2 cores)",
-            Ordering(higher_is_better=False, statistic="median"),
-        ),
-        "a3c_data_efficiency_like_a2c": (
-            "seed 003 slide 40; Mnih et al. 2016 vs SB3's synchronous A2C",
-            "A3C (2 workers) is as data-efficient as A2C at matched env steps (final training return)",
-            Equivalence(
-                50.0, "±10% of CartPole-v1's 500 maximum (the project's tolerance, as in ppo_vs_sac_002)"
-            ),
-        ),
+def a3c_runs(env_id: str, chosen: str) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """The three arms at the tuned settings, run one at a time so a 2-worker run has both cores; the episode
+    table and the per-run scalars (indexed by variant and seed)."""
+    base = dict(env_id=env_id, total_timesteps=A3C_STEPS[env_id], test_episodes=A3C_TEST_EPISODES)
+    change = A3C_TRIALS[chosen]
+    arms = {
+        A3C_2: A3CConfig(workers=2, **base, **change),
+        A3C_1: A3CConfig(workers=1, **base, **change),
+        A2C: SB3A2CConfig(**base, **change),
     }
-)
+    sweep = run_sweep(arms, seeds=range(A3C_SEEDS), workers=1, progress=False, desc=f"A3C vs A2C, {env_id}")
+    nb.record_runs(f"{env_id}, A3C (1 and 2 workers) and SB3 A2C", sweep)
+    scalars = sweep.scalars.set_index(["variant", "seed"])
+    print(f"trained {sweep.trained} runs now, {len(sweep.runs) - sweep.trained} from the store")
+    columns = ["test_mean_return", "train_wall_s", "env_steps", "load_average_1min"]
+    print(scalars.groupby("variant", sort=False)[columns].mean().round(2).to_string())
+    return sweep.episodes, scalars
+
+
+# %%
+def a3c_figures(env_id: str, episodes: pd.DataFrame, m) -> None:
+    """Learning curves against env steps and wall-clock to the bar, per arm, for the claims on ``env_id``."""
+    suffix = A3C_SUFFIX[env_id]
+    learning_curve(
+        episodes,
+        out / f"a3c_learning_curves{suffix}",
+        title=f"seed 003 slide 40: A3C (1 and 2 asynchronous workers) and SB3 A2C on {env_id}",
+        x="env_steps",
+        y="return",
+        window=A3C_WINDOW,
+        hue_order=list(A3C_ARMS),
+        max_return=CARTPOLE_BAR,
+        max_label="CartPole-v0 solved",
+        mark_best=False,
+        xlabel="environment steps (summed over workers)",
+        ylabel="training episode return",
+    )
+    reached = m.wall.groupby("variant")["reached"].agg(["sum", "size"])
+    label = {v: f"{v}\n{reached.loc[v, 'sum']}/{reached.loc[v, 'size']} reached" for v in A3C_ARMS}
+    bar_chart(
+        m.wall.assign(arm=m.wall["variant"].map(label)),
+        out / f"a3c_wall_clock{suffix}",
+        title=f"seed 003 slide 40, {env_id}: wall-clock to a {A3C_WINDOW}-episode mean return of {CARTPOLE_BAR:g}",
+        x="arm",
+        y="censored_wall_s",
+        ylabel="wall-clock seconds (never reached: the run's training time)",
+        order=[label[v] for v in A3C_ARMS],
+    )
+    print(m.wall.groupby("variant", sort=False)[["wall_s", "censored_wall_s", "env_steps"]].median().round(1))
+
+
+# %%
+def a3c_decide(env_id: str, m) -> pd.DataFrame:
+    """Record the three A3C claims on ``env_id`` by their declared rules; show them."""
+    suffix = A3C_SUFFIX[env_id]
+    figures = [f"a3c_learning_curves{suffix}", f"a3c_wall_clock{suffix}", f"a3c_learning_curves{suffix}"]
+    decided = decide_a3c_claims(PLANNED, m, CORES, suffix)
+    for (claim_id, decision, measured), figure in zip(decided, figures, strict=True):
+        reproduce(claim_id, decision, measured=measured, figure=figure)
+    return recent(3)
+
+
+# %%
+def a3c_summary(env_id: str, chosen: str, episodes: pd.DataFrame, scalars: pd.DataFrame, m) -> None:
+    """The measured paragraph of the A3C claims on ``env_id``, every number rendered from the runs."""
+    learns, faster, like_a2c = a3c_claim_ids(A3C_SUFFIX[env_id])
+    load = m.load.dropna()
+    first_episode_s = episodes[episodes["episode"] == 0].groupby("variant")["wall_s"].median()
+    cpu_s = scalars["train_wall_s"] * scalars["workers"].fillna(1.0)  # core-seconds, at most
+    idle = load.median() <= CORES
+    markdown(
+        f"**A3C on {env_id}, measured** ({A3C_SEEDS} runs per arm, {A3C_STEPS[env_id]:,} env steps each,"
+        f" hyperparameters `{chosen}` from the tuning seeds). Mean test return: "
+        + ", ".join(f"{arm} {runs_of(m.test, arm).mean():.0f}" for arm in A3C_ARMS)
+        + f" (bar {CARTPOLE_BAR:g}): learns without replay {verdict(learns)}. Median wall-clock to a"
+        f" {A3C_WINDOW}-episode mean of {CARTPOLE_BAR:g}: "
+        + ", ".join(f"{arm} {np.median(runs_of(m.censored, arm)):.1f} s" for arm in (A3C_1, A3C_2))
+        + f": two workers faster {verdict(faster)}. This machine has {CORES} cores; the 1-minute load average"
+        f" at the start of the runs was {load.min():.1f} to {load.max():.1f} (median {load.median():.1f}), "
+        + (
+            "so the runs had the machine to themselves"
+            if idle
+            else "so a 2-worker run rarely had two free cores and its wall-clock measures the load as much as A3C"
+        )
+        + ". The wall-clock includes starting the worker processes (the first episode ends after a median of"
+        + ", ".join(f" {first_episode_s[arm]:.1f} s ({arm})" for arm in (A3C_1, A3C_2))
+        + "). Final training return, A3C with 2 workers against SB3's A2C at matched env steps: "
+        + ", ".join(f"{arm} {runs_of(m.final, arm).mean():.0f}" for arm in (A3C_2, A2C))
+        + f", {verdict(like_a2c)}. Training cost of these runs: at most {cpu_s.sum():.0f} core-seconds"
+        " (wall-clock × workers; the tuning runs not counted)."
+    )
+
 
 # %% [markdown]
-# **Tuning (seeds 10,000 and up only).** The defaults are SB3 A2C's; the integrator's earlier trials (same
-# seeds, 40k steps) tried two changes, a smaller learning rate and longer segments. They are re-run here with
-# this code (2 workers) and every variant is shown; the variant with the highest mean test return is used for
-# all three arms, A2C included, so the arms differ only in (a)synchrony and the number of workers.
+# ### 7a. CartPole-v1 (discrete actions, categorical policy)
 
 # %%
-A3C_TRIALS = {"defaults": {}, "learning_rate 3e-4": {"learning_rate": 3e-4}, "n_steps 20": {"n_steps": 20}}
-a3c_base = dict(total_timesteps=A3C_STEPS, test_episodes=A3C_TEST_EPISODES)
-tuning = run_sweep(
-    {name: A3CConfig(workers=2, **a3c_base, **change) for name, change in A3C_TRIALS.items()},
-    seeds=A3C_TUNING_SEEDS,
-    workers=1,
-    progress=False,
-    desc="A3C tuning",
-)
-nb.record_runs("CartPole-v1, A3C tuning (seeds >= 10,000)", tuning)
-tuning_table = tuning.scalars.pivot(index="variant", columns="seed", values="test_mean_return")
-tuning_table["mean"] = tuning_table.mean(axis=1)
-chosen = str(tuning_table["mean"].idxmax())
-print(tuning_table.round(1).to_string())
-markdown(
-    f"Tuning: the highest mean test return over seeds {', '.join(map(str, A3C_TUNING_SEEDS))} is"
-    f" {tuning_table['mean'].max():.0f}, by `{chosen}` ({A3C_TRIALS[chosen] or 'the defaults'}), against"
-    f" CartPole-v1's reward_threshold {gym.spec('CartPole-v1').reward_threshold:g}."
-)
+cartpole_chosen = a3c_tuning("CartPole-v1")
 
 # %%
-a3c_arms = {  # the same hyperparameters in every arm; run one at a time so a 2-worker run has both cores
-    A3C_2: A3CConfig(workers=2, **a3c_base, **A3C_TRIALS[chosen]),
-    A3C_1: A3CConfig(workers=1, **a3c_base, **A3C_TRIALS[chosen]),
-    A2C: SB3A2CConfig(**a3c_base, **A3C_TRIALS[chosen]),
-}
-a3c_sweep = run_sweep(a3c_arms, seeds=range(A3C_SEEDS), workers=1, progress=False, desc="A3C vs A2C")
-nb.record_runs("CartPole-v1, A3C (1 and 2 workers) and SB3 A2C", a3c_sweep)
-a3c_episodes = a3c_sweep.episodes
-a3c_scalars = a3c_sweep.scalars.set_index(["variant", "seed"])
-a3c_cpu_s = a3c_scalars["train_wall_s"] * a3c_scalars["workers"].fillna(1.0)  # core-seconds, at most
-print(f"trained {a3c_sweep.trained} runs now, {len(a3c_sweep.runs) - a3c_sweep.trained} from the store")
-print(
-    a3c_scalars.groupby("variant", sort=False)[
-        ["test_mean_return", "train_wall_s", "env_steps", "load_average_1min"]
-    ]
-    .mean()
-    .round(2)
-    .to_string()
-)
+cartpole_episodes, cartpole_scalars = a3c_runs("CartPole-v1", cartpole_chosen)
+cartpole_a3c = a3c_measurements(cartpole_episodes, cartpole_scalars, CARTPOLE_BAR, A3C_WINDOW)
+a3c_figures("CartPole-v1", cartpole_episodes, cartpole_a3c)
 
 # %%
-learning_curve(
-    a3c_episodes,
-    out / "a3c_learning_curves",
-    title="seed 003 slide 40: A3C (1 and 2 asynchronous workers) and SB3 A2C on CartPole-v1",
-    x="env_steps",
-    y="return",
-    window=A3C_WINDOW,
-    hue_order=list(a3c_arms),
-    max_return=CARTPOLE_BAR,
-    max_label="CartPole-v0 solved",
-    mark_best=False,
-    xlabel="environment steps (summed over workers)",
-    ylabel="training episode return",
-)
-a3c_wall = wall_clock_to_threshold(a3c_episodes, a3c_scalars["train_wall_s"], CARTPOLE_BAR, A3C_WINDOW)
-a3c_reached = a3c_wall.groupby("variant")["reached"].agg(["sum", "size"])
-wall_label = {v: f"{v}\n{a3c_reached.loc[v, 'sum']}/{a3c_reached.loc[v, 'size']} reached" for v in a3c_arms}
-bar_chart(
-    a3c_wall.assign(arm=a3c_wall["variant"].map(wall_label)),
-    out / "a3c_wall_clock",
-    title=f"seed 003 slide 40: wall-clock to a {A3C_WINDOW}-episode mean return of {CARTPOLE_BAR:g}",
-    x="arm",
-    y="censored_wall_s",
-    ylabel="wall-clock seconds (never reached: the run's training time)",
-    order=[wall_label[v] for v in a3c_arms],
-)
-print(a3c_wall.groupby("variant", sort=False)[["wall_s", "censored_wall_s", "env_steps"]].median().round(1))
+a3c_decide("CartPole-v1", cartpole_a3c)
 
 # %%
-a3c_test = a3c_scalars["test_mean_return"]
-reproduce(
-    "a3c_learns_without_replay",
-    PLANNED["a3c_learns_without_replay"][2].decide(runs_of(a3c_test, A3C_2), name=A3C_2),
-    measured={arm: float(runs_of(a3c_test, arm).mean()) for arm in a3c_arms},
-    figure="a3c_learning_curves",
-)
-a3c_censored = a3c_wall.set_index(["variant", "seed"])["censored_wall_s"]
-idle = a3c_scalars["load_average_1min"].median() <= CORES  # the validity condition declared with the claim
-reproduce(
-    "a3c_two_workers_faster",
-    valid_only_if(
-        PLANNED["a3c_two_workers_faster"][2].decide(
-            runs_of(a3c_censored, A3C_2), runs_of(a3c_censored, A3C_1), names=(A3C_2, A3C_1)
-        ),
-        bool(idle),
-        f"the median 1-min load average at the runs' start is at most the {CORES} cores",
-    ),
-    measured={
-        **{f"median s, {arm}": float(np.median(runs_of(a3c_censored, arm))) for arm in (A3C_1, A3C_2)},
-        **{f"reached, {arm}": int(a3c_reached.loc[arm, "sum"]) for arm in (A3C_1, A3C_2)},
-        "mean 1-min load at start": float(a3c_scalars["load_average_1min"].mean()),
-    },
-    figure="a3c_wall_clock",
-)
-a3c_final = final_performance(a3c_episodes)
-reproduce(
-    "a3c_data_efficiency_like_a2c",
-    PLANNED["a3c_data_efficiency_like_a2c"][2].decide(
-        runs_of(a3c_final, A3C_2), b=runs_of(a3c_final, A2C), names=(A3C_2, A2C)
-    ),
-    measured={arm: float(runs_of(a3c_final, arm).mean()) for arm in a3c_arms},
-    figure="a3c_learning_curves",
-)
-recent(3)
+a3c_summary("CartPole-v1", cartpole_chosen, cartpole_episodes, cartpole_scalars, cartpole_a3c)
+
+# %% [markdown]
+# ### 7b. The continuous cart-pole (Box actions, Gaussian policy)
+# `pglab/ContinuousCartPole-v0`: CartPole-v1's state, failure thresholds, +1 reward and 500-step cap, with a
+# force of at most 1 N (CartPole-v1 pushes with 10 N), so balancing takes finer, sustained pushes. A3C and A2C
+# sample a ~ N(μ(s), σ²) with a learned, state-independent σ (starting at 1) and the env clips a to [−1, 1].
 
 # %%
-load = a3c_scalars["load_average_1min"].dropna()
-first_episode_s = a3c_episodes[a3c_episodes["episode"] == 0].groupby("variant")["wall_s"].median()
-markdown(
-    f"**A3C, measured** ({A3C_SEEDS} runs per arm, {A3C_STEPS:,} env steps each, hyperparameters"
-    f" `{chosen}` from the tuning seeds). Mean test return: "
-    + ", ".join(f"{arm} {runs_of(a3c_test, arm).mean():.0f}" for arm in a3c_arms)
-    + f" (bar {CARTPOLE_BAR:g}): learns without replay {verdict('a3c_learns_without_replay')}. Median"
-    f" wall-clock to a {A3C_WINDOW}-episode mean of {CARTPOLE_BAR:g}: "
-    + ", ".join(f"{arm} {np.median(runs_of(a3c_censored, arm)):.1f} s" for arm in (A3C_1, A3C_2))
-    + f": two workers faster {verdict('a3c_two_workers_faster')}. This machine has {CORES} cores; the 1-minute"
-    f" load average at the start of the A3C runs was {load.min():.1f} to {load.max():.1f} (median"
-    f" {load.median():.1f}), "
-    + (
-        "so the runs had the machine to themselves"
-        if idle
-        else "so a 2-worker run rarely had two free cores and its wall-clock measures the load as much as A3C"
-    )
-    + ". The wall-clock includes starting the worker processes (the first episode ends after a median of"
-    + ", ".join(f" {first_episode_s[arm]:.1f} s ({arm})" for arm in (A3C_1, A3C_2))
-    + ")."
-    " Final training return, A3C with 2 workers against SB3's A2C at matched env steps: "
-    + ", ".join(f"{arm} {runs_of(a3c_final, arm).mean():.0f}" for arm in (A3C_2, A2C))
-    + f", {verdict('a3c_data_efficiency_like_a2c')}. Training cost of this section: at most"
-    f" {a3c_cpu_s.sum():.0f} core-seconds (wall-clock × workers)."
+continuous_chosen = a3c_tuning("pglab/ContinuousCartPole-v0")
+
+# %%
+continuous_episodes, continuous_scalars = a3c_runs("pglab/ContinuousCartPole-v0", continuous_chosen)
+continuous_a3c = a3c_measurements(continuous_episodes, continuous_scalars, CARTPOLE_BAR, A3C_WINDOW)
+a3c_figures("pglab/ContinuousCartPole-v0", continuous_episodes, continuous_a3c)
+
+# %%
+a3c_decide("pglab/ContinuousCartPole-v0", continuous_a3c)
+
+# %%
+a3c_summary(
+    "pglab/ContinuousCartPole-v0", continuous_chosen, continuous_episodes, continuous_scalars, continuous_a3c
 )
 
 
@@ -1296,5 +1327,5 @@ markdown(
 #
 # **Not checked.** The lecture's MuJoCo tasks (1M-step runs are out of a CPU budget), MountainCarContinuous-v0
 # (an exploration problem: the zoo's DDPG needs Ornstein-Uhlenbeck noise and 300k steps), SB3's TD3/SAC
-# (≈ 300 s of CPU per 20k-step Pendulum run, reference §2.4), and A3C on the continuous cart-pole or
-# Pendulum (section 7 measures it on CartPole-v1 only, against SB3's A2C, within its CPU budget).
+# (≈ 300 s of CPU per 20k-step Pendulum run, reference §2.4), and A3C on Pendulum-v1 (SB3's A2C needs 1M
+# steps there, reference §2.1; section 7 measures A3C on CartPole-v1 and the continuous cart-pole).

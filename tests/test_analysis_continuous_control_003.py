@@ -9,7 +9,6 @@ import pandas as pd
 import pytest
 from scipy import integrate, stats
 
-from pglab.stats import INCONCLUSIVE, REPRODUCED, Equivalence, Ordering, Threshold
 from pglab.analysis.continuous_control_003 import (
     A2C,
     A3C_1,
@@ -31,6 +30,7 @@ from pglab.analysis.continuous_control_003 import (
     population_critic,
     wall_clock_to_threshold,
 )
+from pglab.stats import INCONCLUSIVE, REPRODUCED, Equivalence, Ordering, Threshold
 
 
 def test_censored_steps_count_failures_at_the_common_budget():

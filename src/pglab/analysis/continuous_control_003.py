@@ -430,7 +430,9 @@ class A3CMeasurements:
     """1-minute load average at the run's start."""
 
 
-def a3c_measurements(episodes: pd.DataFrame, scalars: pd.DataFrame, bar: float, window: int) -> A3CMeasurements:
+def a3c_measurements(
+    episodes: pd.DataFrame, scalars: pd.DataFrame, bar: float, window: int
+) -> A3CMeasurements:
     """Per-run summaries of an A3C-vs-A2C sweep (``scalars`` indexed by variant and seed)."""
     wall = wall_clock_to_threshold(episodes, scalars["train_wall_s"], bar, window)
     return A3CMeasurements(
