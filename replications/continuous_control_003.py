@@ -1084,6 +1084,8 @@ markdown(
 # workers.
 
 # %%
+from IPython.display import display
+
 from pglab.algos.a3c import A3CConfig
 from pglab.algos.sb3 import SB3A2CConfig
 from pglab.analysis.continuous_control_003 import (
@@ -1113,10 +1115,12 @@ def a3c_tuning(env_id: str) -> str:
     nb.record_runs(f"{env_id}, A3C tuning (seeds >= 10,000)", tuning)
     table, chosen = best_trial(tuning.scalars)
     print(table.round(1).to_string())
-    markdown(
-        f"Tuning on {env_id}: the highest mean test return over seeds {', '.join(map(str, A3C_TUNING_SEEDS))}"
-        f" is {table['mean'].max():.0f}, by `{chosen}` ({A3C_TRIALS[chosen] or 'the defaults'}), against"
-        f" {env_id}'s reward_threshold {gym.spec(env_id).reward_threshold:g}."
+    display(
+        markdown(
+            f"Tuning on {env_id}: the highest mean test return over seeds {', '.join(map(str, A3C_TUNING_SEEDS))}"
+            f" is {table['mean'].max():.0f}, by `{chosen}` ({A3C_TRIALS[chosen] or 'the defaults'}), against"
+            f" {env_id}'s reward_threshold {gym.spec(env_id).reward_threshold:g}."
+        )
     )
     return chosen
 
@@ -1164,7 +1168,7 @@ def a3c_figures(env_id: str, episodes: pd.DataFrame, m) -> None:
     bar_chart(
         m.wall.assign(arm=m.wall["variant"].map(label)),
         out / f"a3c_wall_clock{suffix}",
-        title=f"seed 003 slide 40, {env_id}: wall-clock to a {A3C_WINDOW}-episode mean return of {CARTPOLE_BAR:g}",
+        title=f"seed 003 slide 40, {env_id}:\nwall-clock to a {A3C_WINDOW}-episode mean return of {CARTPOLE_BAR:g}",
         x="arm",
         y="censored_wall_s",
         ylabel="wall-clock seconds (never reached: the run's training time)",
@@ -1185,14 +1189,14 @@ def a3c_decide(env_id: str, m) -> pd.DataFrame:
 
 
 # %%
-def a3c_summary(env_id: str, chosen: str, episodes: pd.DataFrame, scalars: pd.DataFrame, m) -> None:
+def a3c_summary(env_id: str, chosen: str, episodes: pd.DataFrame, scalars: pd.DataFrame, m):
     """The measured paragraph of the A3C claims on ``env_id``, every number rendered from the runs."""
     learns, faster, like_a2c = a3c_claim_ids(A3C_SUFFIX[env_id])
     load = m.load.dropna()
     first_episode_s = episodes[episodes["episode"] == 0].groupby("variant")["wall_s"].median()
     cpu_s = scalars["train_wall_s"] * scalars["workers"].fillna(1.0)  # core-seconds, at most
     idle = load.median() <= CORES
-    markdown(
+    return markdown(
         f"**A3C on {env_id}, measured** ({A3C_SEEDS} runs per arm, {A3C_STEPS[env_id]:,} env steps each,"
         f" hyperparameters `{chosen}` from the tuning seeds). Mean test return: "
         + ", ".join(f"{arm} {runs_of(m.test, arm).mean():.0f}" for arm in A3C_ARMS)
@@ -1206,8 +1210,8 @@ def a3c_summary(env_id: str, chosen: str, episodes: pd.DataFrame, scalars: pd.Da
             if idle
             else "so a 2-worker run rarely had two free cores and its wall-clock measures the load as much as A3C"
         )
-        + ". The wall-clock includes starting the worker processes (the first episode ends after a median of"
-        + ", ".join(f" {first_episode_s[arm]:.1f} s ({arm})" for arm in (A3C_1, A3C_2))
+        + ". The wall-clock includes starting the worker processes (the first episode ends after a median of "
+        + ", ".join(f"{first_episode_s[arm]:.1f} s ({arm})" for arm in (A3C_1, A3C_2))
         + "). Final training return, A3C with 2 workers against SB3's A2C at matched env steps: "
         + ", ".join(f"{arm} {runs_of(m.final, arm).mean():.0f}" for arm in (A3C_2, A2C))
         + f", {verdict(like_a2c)}. Training cost of these runs: at most {cpu_s.sum():.0f} core-seconds"
