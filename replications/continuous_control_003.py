@@ -222,8 +222,8 @@ PLANNED |= {
 # 001/002's env: CartPole's physics and +1 reward with a force in [−1, 1] N, so a Gaussian policy), built by
 # one function (`pglab.analysis.continuous_control_003.a3c_claims`). **The return bar** on both is CartPole-v0's
 # `reward_threshold`, 195 (Gymnasium's registry: the classic "solved" bar of the cart-pole task). The envs' own
-# 475 (CartPole-v1's; pglab's registration of the continuous cart-pole copies it) is out of these budgets (the
-# integrator's earlier CartPole trials at 40k steps and this section's probes of the continuous cart-pole at
+# 475 (CartPole-v1's; pglab's registration of the continuous cart-pole copies it) is out of these budgets (earlier
+# CartPole trials at 40k steps and this section's probes of the continuous cart-pole at
 # 30-50k steps, on tuning seeds 10,000-10,001 only, stayed below it on average). "Learns" is a mean test return
 # above the bar; "faster" is the wall-clock to the first episode at which the mean of the last `A3C_WINDOW`
 # training episodes reaches it (a run that never gets there is censored at its own training time); "like A2C"
@@ -1077,7 +1077,7 @@ markdown(
 # log-probability in the loss). The claims were declared at the top, on CartPole-v1 (7a) and on the continuous
 # cart-pole (7b); both parts run the same code below.
 #
-# **Tuning (seeds 10,000 and up only).** The defaults are SB3 A2C's; the integrator's earlier CartPole trials
+# **Tuning (seeds 10,000 and up only).** The defaults are SB3 A2C's; earlier CartPole trials
 # (same seeds, 40k steps) tried two changes, a smaller learning rate and longer segments. They are run on each
 # env with this code (2 workers) and every variant is shown; the variant with the highest mean test return is
 # used for all three arms on that env, A2C included, so the arms differ only in (a)synchrony and the number of
