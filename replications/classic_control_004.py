@@ -68,9 +68,7 @@ from pglab.analysis.classic_control_004 import (
     LABEL_SEPARATOR,
     PPO,
     REINFORCE,
-    censored_times,
     deviation_from_mean_curve,
-    episodes_to_threshold,
     projected_train_seconds,
     reward_threshold,
     seed_004_arms,
@@ -81,7 +79,7 @@ from pglab.analysis.classic_control_004 import (
 from pglab.claims import ClaimSpec, Comparison, claims_table, record, verdict_of
 from pglab.notebook import markdown, start_notebook
 from pglab.plots import censored_bar_chart, censored_medians, learning_curve
-from pglab.stats import Equivalence, Ordering, Threshold
+from pglab.stats import Equivalence, Ordering, Threshold, time_to_threshold
 from pglab.sweep import run_sweep
 
 nb = start_notebook("classic_control_004")
@@ -246,12 +244,7 @@ for env in ENVS:
 
 # %%
 learned = pd.concat(
-    [
-        censored_times(
-            episodes_to_threshold(episodes[episodes["env"] == env], reward_threshold(env), WINDOW), episodes
-        )
-        for env in ENVS
-    ],
+    [time_to_threshold(episodes[episodes["env"] == env], reward_threshold(env), WINDOW) for env in ENVS],
     ignore_index=True,
 )
 learned = with_env_and_algorithm(learned)

@@ -1170,11 +1170,11 @@ def a3c_figures(env_id: str, episodes: pd.DataFrame, m) -> None:
         out / f"a3c_wall_clock{suffix}",
         title=f"seed 003 slide 40, {env_id}:\nwall-clock to a {A3C_WINDOW}-episode mean return of {CARTPOLE_BAR:g}",
         x="arm",
-        y="censored_wall_s",
+        y="wall_or_budget",
         ylabel="wall-clock seconds (never reached: the run's training time)",
         order=[label[v] for v in A3C_ARMS],
     )
-    print(m.wall.groupby("variant", sort=False)[["wall_s", "censored_wall_s", "env_steps"]].median().round(1))
+    print(m.wall.groupby("variant", sort=False)[["wall_s", "wall_or_budget", "env_steps"]].median().round(1))
 
 
 # %%

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import re
 
-import numpy as np
 import pandas as pd
 import pytest
 
@@ -14,7 +13,6 @@ from pglab.analysis.classic_control_004 import (
     PPO,
     REINFORCE,
     SEED_004_BUDGETS,
-    episodes_to_threshold,
     reward_threshold,
     seed_004_configs,
 )
@@ -33,17 +31,6 @@ def test_thresholds_are_gymnasiums_solved_values():
     assert [reward_threshold(e) for e in ("CartPole", "Acrobot", "LunarLander")] == [475.0, -100.0, 200.0]
     with pytest.raises(ValueError, match="'Pong'.*CartPole, Acrobot, LunarLander"):
         reward_threshold("Pong")
-
-
-def test_first_episode_of_the_moving_average_reaching_the_threshold():
-    table = _table({("a", 0): [0, 10, 10, 0, 10, 10], ("a", 1): [0, 0, 0, 0, 0, 0], ("b", 0): [10, 10]})
-    out = episodes_to_threshold(table, threshold=10.0, window=2).set_index(["variant", "seed"])
-    # run (a, 0): the 2-episode means are -, 5, 10, 5, 5, 10 -> first reached at the 3rd episode (t = 1.5 s)
-    assert out.loc[("a", 0), "episode"] == 3 and out.loc[("a", 0), "wall_s"] == 1.5
-    assert not out.loc[("a", 1), "reached"] and np.isnan(out.loc[("a", 1), "episode"])
-    assert out.loc[("b", 0), "episode"] == 2 and out.loc[("b", 0), "episodes"] == 2
-    with pytest.raises(ValueError, match="window must be an int >= 1, got 0"):
-        episodes_to_threshold(table, 10.0, window=0)
 
 
 @pytest.mark.parametrize("env_name", ["CartPole", "Acrobot", "LunarLander"])
@@ -67,17 +54,6 @@ def test_sweep_labels_split_back_into_env_and_algorithm():
     ]
     with pytest.raises(ValueError, match=re.escape("must read '<env> | <algorithm>', got 'PPO'")):
         with_env_and_algorithm(pd.DataFrame({"variant": ["PPO"]}))
-
-
-def test_censored_times_count_a_failure_at_its_budget():
-    from pglab.analysis.classic_control_004 import censored_times
-
-    episodes = _table({("a", 0): [10, 20, 30, 40], ("a", 1): [1, 1, 1, 1]})
-    learned = episodes_to_threshold(episodes, threshold=25, window=2)
-    out = censored_times(learned, episodes).set_index("seed")
-    # seed 0: 2-episode means 15, 25, 35 -> reached at episode 3, wall 1.5 s; seed 1 never: budget 4, 2.0 s
-    assert out.loc[0, "episode_or_budget"] == 3 and out.loc[0, "wall_or_budget"] == 1.5
-    assert out.loc[1, "episode_or_budget"] == 4 and out.loc[1, "wall_or_budget"] == 2.0
 
 
 def test_deviation_from_mean_curve_per_run():

@@ -28,7 +28,6 @@ from pglab.analysis.continuous_control_003 import (
     per_run_mean,
     per_seed_bias,
     population_critic,
-    wall_clock_to_threshold,
 )
 from pglab.stats import INCONCLUSIVE, REPRODUCED, Equivalence, Ordering, Threshold
 
@@ -211,35 +210,6 @@ def _episodes(variant: str, seed: int, returns: list[float], wall_s: list[float]
             "env_steps": pd.Series(lengths).cumsum(),
         }
     )
-
-
-def test_wall_clock_to_threshold_by_hand():
-    """Window 2, threshold 40: run A's moving means are (-, 20, 40, 35), so it reaches 40 at episode 2 (3.0 s,
-    10 + 30 + 50 = 90 env steps); run B's are (-, 25): its single 50 is no full window, so it is censored at its
-    training time, 9.5 s."""
-    episodes = pd.concat(
-        [
-            _episodes("A", 0, [10, 30, 50, 20], [1.0, 2.0, 3.0, 4.0]),
-            _episodes("B", 0, [50, 0], [0.5, 0.6]),
-        ]
-    )
-    train_wall = pd.Series({("A", 0): 4.5, ("B", 0): 9.5})
-    table = wall_clock_to_threshold(episodes, train_wall, threshold=40.0, window=2).set_index("variant")
-    assert table.loc["A", ["wall_s", "env_steps", "censored_wall_s"]].tolist() == [3.0, 90.0, 3.0]
-    assert bool(table.loc["A", "reached"]) and not bool(table.loc["B", "reached"])
-    assert math.isnan(table.loc["B", "wall_s"]) and math.isnan(table.loc["B", "env_steps"])
-    assert table.loc["B", "censored_wall_s"] == 9.5
-
-
-def test_wall_clock_to_threshold_window_one_is_the_first_good_episode():
-    episodes = _episodes("A", 3, [10, 45, 60], [1.0, 2.5, 4.0])
-    table = wall_clock_to_threshold(episodes, pd.Series({("A", 3): 5.0}), threshold=40.0, window=1)
-    assert table["wall_s"].tolist() == [2.5] and table["seed"].tolist() == [3]
-
-
-def test_wall_clock_to_threshold_rejects_an_empty_window():
-    with pytest.raises(ValueError, match="window must be an int >= 1, got 0"):
-        wall_clock_to_threshold(_episodes("A", 0, [1.0], [1.0]), pd.Series({("A", 0): 1.0}), 1.0, 0)
 
 
 def test_a3c_claims_carry_the_given_bar_margin_and_ids():

@@ -18,6 +18,7 @@ from pglab.stats import (
     final_performance,
     iqm,
     runs_of,
+    time_to_threshold,
     valid_only_if,
 )
 
@@ -154,3 +155,70 @@ def test_non_finite_runs_are_an_error():
         Threshold(0, "x").decide([1.0, float("nan"), 2.0])
     with pytest.raises(ValueError, match="statistic must be one of"):
         Ordering(statistic="max")
+
+
+def _episodes(returns_by_run: dict[tuple[str, int], list[float]]) -> pd.DataFrame:
+    """Episode tables by hand: episode i of a run ends at wall 0.5 (i + 1) s, after 10 (i + 1) env steps."""
+    rows = [
+        {
+            "variant": v,
+            "seed": s,
+            "episode": i,
+            "return": r,
+            "wall_s": 0.5 * (i + 1),
+            "env_steps": 10 * (i + 1),
+        }
+        for (v, s), returns in returns_by_run.items()
+        for i, r in enumerate(returns)
+    ]
+    return pd.DataFrame(rows)
+
+
+def test_time_to_threshold_by_hand():
+    """Window 2, threshold 10. Run (a, 0): 2-episode means -, 5, 10, 5, 5, 10, so the 3rd episode (1.5 s, 30
+    steps). (a, 1) never: censored at its 6 episodes and 3.0 s. (b, 0): its first full window (episodes 1-2,
+    mean 10) reaches it at episode 2. (c, 0): a single episode is no full window."""
+    table = _episodes(
+        {("a", 0): [0, 10, 10, 0, 10, 10], ("a", 1): [0] * 6, ("b", 0): [10, 10], ("c", 0): [20]}
+    )
+    out = time_to_threshold(table, threshold=10.0, window=2).set_index(["variant", "seed"])
+    assert out.loc[("a", 0), ["episode", "wall_s", "env_steps", "episode_or_budget", "wall_or_budget"]].tolist() == [
+        3.0, 1.5, 30.0, 3.0, 1.5
+    ]  # fmt: skip
+    assert not out.loc[("a", 1), "reached"] and np.isnan(out.loc[("a", 1), "episode"])
+    assert out.loc[("a", 1), ["episodes", "episode_or_budget", "wall_or_budget"]].tolist() == [6, 6.0, 3.0]
+    assert out.loc[("b", 0), "episode"] == 2.0
+    assert not out.loc[("c", 0), "reached"]  # one episode is no full window of 2
+
+
+def test_time_to_threshold_censors_at_the_given_training_time():
+    """A run's training time (e.g. with its test episodes or process start-up) can exceed its last episode's
+    wall-clock; a run that never reaches the threshold is censored at the given time, one that does is not."""
+    table = _episodes({("a", 0): [50, 50], ("b", 0): [1, 1]})
+    train_wall = pd.Series({("a", 0): 4.0, ("b", 0): 9.5})
+    out = time_to_threshold(table, 40.0, window=1, train_wall_s=train_wall).set_index("variant")
+    assert out.loc["a", "wall_or_budget"] == 0.5 and out.loc["b", "wall_or_budget"] == 9.5
+
+
+def test_time_to_threshold_without_wall_clock_columns_still_counts_episodes():
+    table = _episodes({("a", 0): [0, 5, 9]}).drop(columns=["wall_s", "env_steps"])
+    out = time_to_threshold(table, 5.0, window=1)
+    assert out["episode"].tolist() == [2.0] and np.isnan(out["wall_s"].iloc[0])
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"window": 0}, "window must be an int >= 1, got 0"),
+        ({"window": 2.5}, "window must be an int >= 1, got 2.5"),
+        ({"threshold": float("nan")}, "threshold must be finite, got nan"),
+    ],
+)
+def test_time_to_threshold_rejects_bad_arguments(kwargs, message):
+    with pytest.raises(ValueError, match=message):
+        time_to_threshold(_episodes({("a", 0): [1.0]}), **{"threshold": 1.0, "window": 1, **kwargs})
+
+
+def test_time_to_threshold_names_missing_columns():
+    with pytest.raises(ValueError, match=r"lacks columns \['return'\]"):
+        time_to_threshold(pd.DataFrame({"variant": ["a"], "seed": [0], "episode": [0]}), 1.0, 1)

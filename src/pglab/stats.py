@@ -314,6 +314,61 @@ def final_performance(
     return episodes.groupby(by)[["episode", value]].apply(tail_mean)
 
 
+def time_to_threshold(
+    episodes: pd.DataFrame,
+    threshold: float,
+    window: int = 10,
+    train_wall_s: pd.Series | None = None,
+) -> pd.DataFrame:
+    """Per run (variant, seed): when the mean return of its last ``window`` training episodes (a full window)
+    first reaches ``threshold``, right-censored at the run's budget.
+
+    Columns: ``variant, seed``; ``episode`` (1-based count of episodes trained), ``wall_s`` and ``env_steps``
+    (of the episode table, where it has them) at that episode, NaN if never reached; ``reached``; ``episodes``
+    (the run's budget); ``train_wall_s`` (from the given Series indexed by (variant, seed), else the run's last
+    ``wall_s``); ``episode_or_budget`` and ``wall_or_budget``: the time to the threshold, or the whole budget
+    for a run that never got there. A failure needs at least its budget, so medians over these count it as
+    late, not as missing (reference ``statistics.md``, time-to-threshold with failures).
+    """
+    if isinstance(window, bool) or not isinstance(window, int) or window < 1:
+        raise ValueError(f"time_to_threshold: window must be an int >= 1, got {window!r}")
+    if not math.isfinite(threshold):
+        raise ValueError(f"time_to_threshold: threshold must be finite, got {threshold!r}")
+    missing = [c for c in ("variant", "seed", "episode", "return") if c not in episodes.columns]
+    if missing:
+        raise ValueError(f"time_to_threshold: the episode table lacks columns {missing}")
+    rows = []
+    for (variant, seed), run in episodes.groupby(["variant", "seed"], sort=False):
+        run = run.sort_values("episode")
+        moving = run["return"].rolling(window, min_periods=window).mean().to_numpy()
+        hits = np.flatnonzero(moving >= threshold)
+        first = int(hits[0]) if len(hits) else None
+
+        def at_first(column: str, run: pd.DataFrame = run, first: int | None = first) -> float:
+            return math.nan if first is None or column not in run else float(run[column].iloc[first])
+
+        if train_wall_s is not None:
+            budget_wall = float(train_wall_s.loc[(variant, seed)])
+        else:
+            budget_wall = float(run["wall_s"].iloc[-1]) if "wall_s" in run else math.nan
+        rows.append(
+            {
+                "variant": variant,
+                "seed": seed,
+                "episode": math.nan if first is None else float(first + 1),
+                "wall_s": at_first("wall_s"),
+                "env_steps": at_first("env_steps"),
+                "reached": first is not None,
+                "episodes": len(run),
+                "train_wall_s": budget_wall,
+            }
+        )
+    out = pd.DataFrame(rows)
+    out["episode_or_budget"] = out["episode"].where(out["reached"], out["episodes"]).astype(float)
+    out["wall_or_budget"] = out["wall_s"].where(out["reached"], out["train_wall_s"]).astype(float)
+    return out
+
+
 def runs_of(per_run: pd.Series, variant: str) -> np.ndarray:
     """The per-run values of one variant (ordered by seed), from a Series indexed by (variant, seed)."""
     if variant not in per_run.index.get_level_values(0):

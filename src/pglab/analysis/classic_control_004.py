@@ -11,11 +11,9 @@ algorithm's mean curve. Nothing here trains anything.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import gymnasium as gym
-import numpy as np
 import pandas as pd
 
 from pglab.algos.actor_critic import ActorCriticConfig
@@ -154,51 +152,6 @@ def with_env_and_algorithm(frame: pd.DataFrame) -> pd.DataFrame:
             f"variant labels must read '<env>{LABEL_SEPARATOR}<algorithm>', got {frame['variant'].iloc[0]!r}"
         )
     return frame.assign(env=parts[0], algorithm=parts[1])
-
-
-def episodes_to_threshold(episodes: pd.DataFrame, threshold: float, window: int = 10) -> pd.DataFrame:
-    """Per run (variant, seed): the first episode whose trailing ``window``-episode mean return is >= threshold.
-
-    Columns: ``variant, seed, episode`` (1-based count of episodes trained; NaN if never reached),
-    ``wall_s`` (training wall-clock at that episode; NaN if never), ``reached`` (bool) and ``episodes`` (the
-    run's budget). The moving average is seed 004's 10-episode one (reference §2.4).
-    """
-    if isinstance(window, bool) or not isinstance(window, int) or window < 1:
-        raise ValueError(f"episodes_to_threshold: window must be an int >= 1, got {window!r}")
-    if not math.isfinite(threshold):
-        raise ValueError(f"episodes_to_threshold: threshold must be finite, got {threshold!r}")
-    missing = [c for c in ("variant", "seed", "episode", "return", "wall_s") if c not in episodes.columns]
-    if missing:
-        raise ValueError(f"episodes_to_threshold: the table lacks columns {missing}")
-    rows = []
-    for (variant, seed), run in episodes.groupby(["variant", "seed"], sort=False):
-        run = run.sort_values("episode")
-        average = run["return"].rolling(window, min_periods=window).mean().to_numpy()
-        hits = np.flatnonzero(average >= threshold)
-        first = int(hits[0]) if len(hits) else None
-        rows.append(
-            {
-                "variant": variant,
-                "seed": seed,
-                "episode": np.nan if first is None else float(first + 1),
-                "wall_s": np.nan if first is None else float(run["wall_s"].iloc[first]),
-                "reached": first is not None,
-                "episodes": len(run),
-            }
-        )
-    return pd.DataFrame(rows)
-
-
-def censored_times(learned: pd.DataFrame, episodes: pd.DataFrame) -> pd.DataFrame:
-    """:func:`episodes_to_threshold`'s table with each run's time to the threshold right-censored at its
-    budget: ``episode_or_budget`` (the run's episodes if it never got there) and ``wall_or_budget`` (its whole
-    training wall-clock if it never got there). A failure needs at least its budget, so medians over these
-    count it as late, not as missing (reference ``statistics.md``, time-to-threshold with failures)."""
-    total_wall = episodes.groupby(["variant", "seed"])["wall_s"].max().rename("train_wall_s")
-    out = learned.join(total_wall, on=["variant", "seed"])
-    out["episode_or_budget"] = out["episode"].where(out["reached"], out["episodes"]).astype(float)
-    out["wall_or_budget"] = out["wall_s"].where(out["reached"], out["train_wall_s"]).astype(float)
-    return out
 
 
 def deviation_from_mean_curve(episodes: pd.DataFrame, window: int = 10) -> pd.Series:

@@ -13,7 +13,16 @@ import torch
 from torch import nn
 
 from pglab.algos.ddpg import dpg_objective
-from pglab.stats import Decision, Equivalence, Ordering, Threshold, final_performance, runs_of, valid_only_if
+from pglab.stats import (
+    Decision,
+    Equivalence,
+    Ordering,
+    Threshold,
+    final_performance,
+    runs_of,
+    time_to_threshold,
+    valid_only_if,
+)
 from pglab.validation import check_choice, check_real
 
 
@@ -322,38 +331,6 @@ def per_seed_bias(study: pd.DataFrame) -> pd.DataFrame:
 # --- A3C (seed 003 slide 40): wall-clock to a return threshold
 
 
-def wall_clock_to_threshold(
-    episodes: pd.DataFrame, train_wall_s: pd.Series, threshold: float, window: int
-) -> pd.DataFrame:
-    """Per run (``variant``, ``seed``): the wall-clock seconds (``wall_s`` of the episode table) at the end of the
-    first episode whose mean return over the last ``window`` episodes (a full window) is >= ``threshold``.
-
-    A run that never gets there is censored at its training time ``train_wall_s[(variant, seed)]``, so it counts
-    as at least as slow as it was allowed to be. Columns: variant, seed, wall_s and env_steps (NaN if never
-    reached), reached, censored_wall_s (wall_s, else the run's training time).
-    """
-    if window < 1:
-        raise ValueError(f"wall_clock_to_threshold: window must be an int >= 1, got {window!r}")
-    rows = []
-    for (variant, seed), run in episodes.groupby(["variant", "seed"], sort=False):
-        run = run.sort_values("episode")
-        moving = run["return"].rolling(window, min_periods=window).mean()
-        hits = run.loc[moving >= threshold]
-        reached = bool(len(hits))
-        wall = float(hits["wall_s"].iloc[0]) if reached else math.nan
-        rows.append(
-            {
-                "variant": variant,
-                "seed": seed,
-                "wall_s": wall,
-                "env_steps": float(hits["env_steps"].iloc[0]) if reached else math.nan,
-                "reached": reached,
-                "censored_wall_s": wall if reached else float(train_wall_s.loc[(variant, seed)]),
-            }
-        )
-    return pd.DataFrame(rows)
-
-
 # ------------------------------------------------------------------------------------------------
 # Section 7: A3C's three claims (seed 003 slide 40), the same on every env
 # ------------------------------------------------------------------------------------------------
@@ -421,7 +398,7 @@ class A3CMeasurements:
     test: pd.Series
     """Mean deterministic test return."""
     wall: pd.DataFrame
-    """:func:`wall_clock_to_threshold` of the runs (one row per run)."""
+    """:func:`pglab.stats.time_to_threshold` of the runs (one row per run), censored at each run's training time."""
     censored: pd.Series
     """Wall-clock seconds to the bar, or the run's training time if it never got there."""
     final: pd.Series
@@ -434,11 +411,11 @@ def a3c_measurements(
     episodes: pd.DataFrame, scalars: pd.DataFrame, bar: float, window: int
 ) -> A3CMeasurements:
     """Per-run summaries of an A3C-vs-A2C sweep (``scalars`` indexed by variant and seed)."""
-    wall = wall_clock_to_threshold(episodes, scalars["train_wall_s"], bar, window)
+    wall = time_to_threshold(episodes, bar, window, scalars["train_wall_s"])
     return A3CMeasurements(
         test=scalars["test_mean_return"],
         wall=wall,
-        censored=wall.set_index(["variant", "seed"])["censored_wall_s"],
+        censored=wall.set_index(["variant", "seed"])["wall_or_budget"],
         final=final_performance(episodes),
         load=scalars["load_average_1min"],
     )

@@ -9,9 +9,9 @@ import numpy as np
 import pandas as pd
 
 from pglab.algos.ppo import clipped_surrogate
-from pglab.analysis.classic_control_004 import episodes_to_threshold
 from pglab.analysis.lab02_actor_critic import n_step_return, td_target
 from pglab.checks import as_array, as_real, close, fail, passed
+from pglab.stats import time_to_threshold
 
 
 def exercise_1(student_td_target: Callable[..., np.ndarray]) -> None:
@@ -135,7 +135,7 @@ def exercise_4(episodes_to_solve: Callable[..., int | None]) -> None:
     for label, (returns, threshold, window) in cases.items():
         got = episodes_to_solve(np.array(returns, dtype=float), threshold, window)
         frame = pd.DataFrame({"variant": "x", "seed": 0, "episode": range(len(returns)), "return": returns})
-        reference = episodes_to_threshold(frame.assign(wall_s=0.0), threshold, window)["episode"].iloc[0]
+        reference = time_to_threshold(frame, threshold, window)["episode"].iloc[0]
         want = None if np.isnan(reference) else int(reference)
         if got == want:
             continue
