@@ -222,6 +222,13 @@ def net_grads(w1, w2, x_aug, pre, grad_out, out) -> None:
     np.sum(grad_out, axis=1, out=grad_b2)
 
 
+def standardize(returns: np.ndarray, eps: float) -> np.ndarray:
+    """Seed 002's eq. 2: ``(v_t - mean(v)) / (std(v) + eps)`` over one episode (population std, ddof=0).
+
+    The single run's and the Discrete engine's standardized weights (this engine tabulates them per length)."""
+    return (returns - returns.mean()) / (returns.std() + eps)
+
+
 def adam_tables(steps: int) -> tuple[np.ndarray, np.ndarray]:
     """torch Adam's ``1 - beta1**t`` and ``sqrt(1 - beta2**t)`` for ``t = 0..steps`` (Python floats, as torch)."""
     beta1, beta2 = ADAM_BETAS

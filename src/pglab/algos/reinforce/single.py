@@ -37,23 +37,14 @@ from tqdm.auto import tqdm
 from pglab.algos.common.env import check_env_spaces, make_env
 from pglab.algos.common.episodic import discounted_returns, env_action, make_policy, obs_dim, run_generators
 from pglab.algos.common.evaluation import run_tests
-from pglab.algos.reinforce.batched import run_batched
+from pglab.algos.reinforce.batched import standardize
+from pglab.algos.reinforce.discrete import run_batched
 from pglab.policies import INIT_SCHEMES, GaussianMLPPolicy, ValueMLP
 from pglab.results import RunResult, episodes_frame
 from pglab.seeding import seed_everything
 from pglab.validation import check_choice, check_int, check_real, check_widths
 
 BASELINES = ("none", "constant", "standardized", "learned")
-
-
-# --------------------------------------------------------------------------------------------------
-# Returns (the returns-to-go are :func:`pglab.algos.common.episodic.discounted_returns`)
-# --------------------------------------------------------------------------------------------------
-
-
-def standardize(returns: np.ndarray, eps: float) -> np.ndarray:
-    """Seed 002's eq. 2: ``(v_t - mean(v)) / (std(v) + eps)`` over one episode (population std, ddof=0)."""
-    return (returns - returns.mean()) / (returns.std() + eps)
 
 
 # --------------------------------------------------------------------------------------------------
