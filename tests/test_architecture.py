@@ -18,6 +18,11 @@ from pglab.store import run_key
 
 ALGOS = Path(pglab.algos.__file__).parent
 COMMON = "common"
+#: Declared exceptions to "no family imports another": family -> the families it may also import. The Discrete
+#: REINFORCE engine (reinforce/discrete.py) reuses the actor-critic engine's GymLanes, BatchedMLP and numpy env twins
+#: rather than copying them; moving them into algos/common would change actor_critic.py and so retrain its stored
+#: LunarLander runs (an hour). Move them there when actor_critic.py next changes, and delete this entry.
+ALLOWED_FOREIGN = {"reinforce": {"actor_critic"}}
 
 
 def family_of(path: Path) -> str | None:
@@ -70,7 +75,7 @@ def test_the_scan_sees_the_families():
 @pytest.mark.parametrize("path", algos_modules(), ids=lambda p: p.relative_to(ALGOS).as_posix())
 def test_no_algorithm_module_imports_another_family(path):
     own = family_of(path)
-    allowed = {COMMON} if own in (COMMON, None) else {own, COMMON}
+    allowed = {COMMON} if own in (COMMON, None) else {own, COMMON, *ALLOWED_FOREIGN.get(own, ())}
     foreign = imported_algos_families(path, runtime_only=False) - allowed
     assert not foreign, f"{path.relative_to(ALGOS)} imports algorithm families {sorted(foreign)}"
 
@@ -165,7 +170,8 @@ def test_code_hash_covers_no_other_family(config_class):
     own = family_of(Path(importlib.import_module(config_class.__module__).__file__))
     families = {family_of(p) for p in dependency_files([config_class.__module__])} - {None}
     assert own in families
-    assert families - {own, COMMON} == set(), f"{config_class.__name__} is keyed by {sorted(families)}"
+    allowed = {own, COMMON, *ALLOWED_FOREIGN.get(own, ())}
+    assert families - allowed == set(), f"{config_class.__name__} is keyed by {sorted(families)}"
 
 
 # ---------------------------------------------------------------------------------------------------------

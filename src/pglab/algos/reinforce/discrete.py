@@ -33,7 +33,6 @@ from __future__ import annotations
 
 import functools
 import time
-from dataclasses import fields
 from typing import TYPE_CHECKING
 
 import gymnasium as gym
@@ -45,8 +44,8 @@ from tqdm.auto import tqdm
 from pglab.algos.actor_critic import BATCHED_ENVS, BatchedMLP, GymLanes
 from pglab.algos.common.episodic import discounted_returns, run_generators
 from pglab.algos.common.evaluation import run_tests
-from pglab.algos.reinforce import batched
 from pglab.algos.reinforce.batched import adam_step, adam_tables, standardize
+from pglab.algos.reinforce.batched import run_batched as run_continuous_or_single
 from pglab.policies import CategoricalMLPPolicy, mlp_init_arrays
 from pglab.results import RunResult, episodes_frame
 from pglab.validation import check_seeds
@@ -112,7 +111,7 @@ def run_batched(pairs: list[tuple[ReinforceConfig, int]], progress: bool = False
         for i, result in zip(indices, batch.results(), strict=True):
             results[i] = result
     if others:
-        rest = batched.run_batched([pairs[i] for i in others], progress=progress)
+        rest = run_continuous_or_single([pairs[i] for i in others], progress=progress)
         for i, result in zip(others, rest, strict=True):
             results[i] = result
     return results
@@ -255,15 +254,19 @@ class BatchedDiscreteReinforce:
 
     def train(self, progress: bool = False) -> None:
         """Train until every run has spent its episode budget; the bar counts the slowest run's episodes."""
-        bar = tqdm(
-            total=int(self.budget.max()), disable=not progress, desc=f"REINFORCE x{len(self.seeds)}"
-        )
+        bar = tqdm(total=int(self.budget.max()), disable=not progress, desc=f"REINFORCE x{len(self.seeds)}")
         start = time.perf_counter()
         while len(self.run_id):
             if self.tick % _UNIFORM_BLOCK == 0:
                 for k, rng in enumerate(self.action_rngs):
                     self.uniforms[k] = rng.random(_UNIFORM_BLOCK)
             logits = self.policy_net.forward(self.policy_layers, self.obs[:, None, :])[0][:, 0]
+            if not np.isfinite(
+                logits
+            ).all():  # the single run's Generator.choice fails here on NaN probabilities
+                bad = int(np.flatnonzero(~np.isfinite(logits).all(axis=1))[0])
+                seed, episode = self.seeds[self.run_id[bad]], self.episode[bad]
+                raise FloatingPointError(f"REINFORCE seed {seed}: non-finite logits in episode {episode}")
             action = categorical_sample(logits, self.uniforms[:, self.tick % _UNIFORM_BLOCK])
             self.obs_buffer[self.lanes, self.length] = self.obs
             self.action_buffer[self.lanes, self.length] = action
@@ -329,7 +332,13 @@ class BatchedDiscreteReinforce:
         step = self.adam_steps[k : k + 1]
         part = block[:, :, :size]
         with np.errstate(over="ignore", invalid="ignore"):  # a diverging run is reported just below
-            adam_step(part, grads, self.neg_lr[k : k + 1, :size], self.correction1[step], self.correction2_sqrt[step])
+            adam_step(
+                part,
+                grads,
+                self.neg_lr[k : k + 1, :size],
+                self.correction1[step],
+                self.correction2_sqrt[step],
+            )
         if not np.isfinite(part[:, 0]).all():
             seed, episode = self.seeds[self.run_id[k]], self.episode[k]
             raise FloatingPointError(f"REINFORCE seed {seed}: non-finite parameters after episode {episode}")
