@@ -8,14 +8,23 @@ Measures run-steps per second (environment steps summed over runs) of
 (c) the batched engine, ``BatchedReinforce``, at N = 30 and N = 150 runs in one process, and N = 150 split over two
     processes (75 runs each: what ``run_sweep`` does with 2 workers).
 
-Every variant trains the same configuration (the lab's defaults: no baseline, fixed variance 5) from scratch for a
+and, on a Discrete-action env, seed 004's REINFORCE with a learned baseline on LunarLander-v3
+(``pglab.analysis.classic_control_004.seed_004_configs``: 256-128-64 nets, lr 1e-4) as
+
+(d) pglab's single run, ``ReinforceConfig.run``, consecutive runs of ``--lunar-episodes`` episodes;
+(e) the Discrete engine, ``BatchedDiscreteReinforce``, consecutive batches of N = 5 such runs (one gymnasium env
+    per run: the policies are batched, Box2D is not). Both include their set-up and measure the first episodes of
+    training (short crashes of a near-random policy).
+
+Variants (a)-(c) train the same configuration (the lab's defaults: no baseline, fixed variance 5) from scratch for a
 fixed budget of seconds, repeated; the median rate is reported. Rates are given two ways: per wall-clock second and
 per CPU second of the busiest process. On a quiet machine they agree; on a shared machine (the 2-core box this
 project runs on) the CPU rate is the better estimate of the quiet-machine wall rate, and the ratios use it.
 
     .venv/bin/python benchmarks/reinforce_throughput.py [--seconds 20] [--repeats 3]
 
-The last line reads ``ratios: batched/starter=<c/a> batched/single=<c/b>`` for N = 150 (the two-process split).
+The line before the last reads ``Discrete (LunarLander-v3) CPU ratio: batched/single=<e/d>``; the last line reads
+``ratios: batched/starter=<c/a> batched/single=<c/b>`` for N = 150 (the two-process split).
 """
 
 from __future__ import annotations
@@ -26,6 +35,7 @@ import os
 import statistics
 import time
 from concurrent.futures import ProcessPoolExecutor
+from dataclasses import replace
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
@@ -37,8 +47,16 @@ import torch  # noqa: E402
 import pglab  # noqa: E402, F401  (registers pglab/ContinuousCartPole-v0)
 from pglab.algos.reinforce import ReinforceConfig  # noqa: E402
 from pglab.algos.reinforce.batched import BatchedReinforce  # noqa: E402
+from pglab.algos.reinforce.discrete import BatchedDiscreteReinforce  # noqa: E402
+from pglab.analysis.classic_control_004 import (  # noqa: E402
+    REINFORCE,
+    SEED_004_BUDGETS,
+    seed_004_configs,
+)
 
 CONFIG = ReinforceConfig(episodes=50_000, test_episodes=0)
+#: Seed 004's LunarLander REINFORCE with a learned baseline, without the final test episodes.
+LUNAR = replace(seed_004_configs("LunarLander", SEED_004_BUDGETS["LunarLander"])[REINFORCE], test_episodes=0)
 
 
 class StarterPolicy(torch.nn.Module):
@@ -116,6 +134,28 @@ def batched_two_processes(seconds: float, runs: int) -> tuple[int, float, float]
     return sum(p[0] for p in parts), max(p[1] for p in parts), max(p[2] for p in parts)
 
 
+def lunar_single_loop(seconds: float, episodes: int) -> tuple[int, float, float]:
+    """(d): consecutive ``ReinforceConfig.run`` calls of ``episodes`` LunarLander episodes for ``seconds``."""
+    config = replace(LUNAR, episodes=episodes)
+    steps, wall, cpu, seed = 0, time.perf_counter(), time.process_time(), 0
+    while time.perf_counter() - wall < seconds:
+        steps += int(config.run(seed).episodes["length"].sum())
+        seed += 1
+    return steps, time.perf_counter() - wall, time.process_time() - cpu
+
+
+def lunar_batched_loop(seconds: float, episodes: int, runs: int = 5) -> tuple[int, float, float]:
+    """(e): consecutive batches of ``runs`` LunarLander runs of ``episodes`` episodes for ``seconds``."""
+    config = replace(LUNAR, episodes=episodes)
+    steps, wall, cpu, seed = 0, time.perf_counter(), time.process_time(), 0
+    while time.perf_counter() - wall < seconds:
+        engine = BatchedDiscreteReinforce([(config, s) for s in range(seed, seed + runs)])
+        engine.train()
+        steps += engine.run_steps
+        seed += runs
+    return steps, time.perf_counter() - wall, time.process_time() - cpu
+
+
 def measure(name: str, loop, repeats: int, *args) -> tuple[float, float]:
     """Median wall and CPU rates (run-steps per second) over ``repeats`` calls of ``loop(*args)``."""
     walls, cpus = [], []
@@ -132,6 +172,9 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--seconds", type=float, default=20.0, help="training budget of one measurement")
     parser.add_argument("--repeats", type=int, default=3, help="measurements per variant (median reported)")
+    parser.add_argument(
+        "--lunar-episodes", type=int, default=10, help="episodes of each LunarLander run in (d) and (e)"
+    )
     args = parser.parse_args()
     torch.set_num_threads(1)
     print(
@@ -150,6 +193,21 @@ def main() -> None:
     print(
         f"CPU ratios (N=150, 1 process): batched/starter={one[1] / starter[1]:.0f} batched/single={one[1] / single[1]:.0f}"
     )
+    lunar_single = measure(
+        "(d) ReinforceConfig.run, LunarLander-v3",
+        lunar_single_loop,
+        args.repeats,
+        args.seconds,
+        args.lunar_episodes,
+    )
+    lunar_batched = measure(
+        "(e) batched, N=5, LunarLander-v3",
+        lunar_batched_loop,
+        args.repeats,
+        args.seconds,
+        args.lunar_episodes,
+    )
+    print(f"Discrete (LunarLander-v3) CPU ratio: batched/single={lunar_batched[1] / lunar_single[1]:.1f}")
     print(f"ratios: batched/starter={two[1] / starter[1]:.0f} batched/single={two[1] / single[1]:.0f}")
 
 

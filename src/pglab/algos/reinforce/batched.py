@@ -32,7 +32,8 @@ and scattered once per update (:func:`adam_step`).
 
 Supported: ``pglab/ContinuousCartPole-v0`` (Box(1) action, +1 reward per step, i.e. ``action_penalty=0``) with
 any baseline, one hidden layer of any width (policy and value net) and fixed or learned sigma;
-:func:`run_batched` trains anything else one run at a time with ``config.run``.
+:func:`run_batched` trains anything else one run at a time with ``config.run`` (``ReinforceConfig.run_many`` first
+sends Discrete-action configs to :mod:`pglab.algos.reinforce.discrete`).
 """
 
 from __future__ import annotations

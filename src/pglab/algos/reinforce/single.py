@@ -12,8 +12,10 @@ the episode replace ``v_t - b_t``) or ``learned`` (eq. 4: a state-value MLP fitt
 Adam, seed 004's REINFORCE with baseline, without a gamma^t factor as in seed 004's code).
 A Discrete action space gets a categorical (softmax) policy instead (CartPole-v1, Acrobot-v1, LunarLander-v3).
 
-Random streams of a run with seed ``s`` (the batched engine :mod:`pglab.algos.reinforce.batched` draws the same numbers
-in the same order, which is what makes its runs equal to these):
+``run_many`` / ``run_group`` train many runs at once (:func:`pglab.algos.reinforce.discrete.run_batched`):
+Discrete-action configs on :mod:`pglab.algos.reinforce.discrete`, the continuous cart-pole on
+:mod:`pglab.algos.reinforce.batched`, anything else one run at a time. Random streams of a run with seed ``s`` (both
+batched engines draw the same numbers in the same order, which is what makes their runs equal to these):
 
 1. ``init``: ``SeedSequence(s).spawn(2)[0]``: the policy's layers, then the value net's (learned baseline only),
    each layer's weight ``(out, in)`` then bias (:func:`pglab.policies.mlp_init_arrays`).
