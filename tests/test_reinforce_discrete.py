@@ -16,6 +16,7 @@ import torch
 import pglab.algos.reinforce.discrete as discrete
 from pglab.algos.reinforce import ReinforceConfig
 from pglab.algos.reinforce.discrete import BatchedDiscreteReinforce, run_batched
+from pglab.analysis.classic_control_004 import REINFORCE, SEED_004_BUDGETS, seed_004_configs
 
 torch.set_num_threads(1)
 
@@ -35,6 +36,10 @@ CARTPOLE = ReinforceConfig(
 )
 LUNAR = replace(CARTPOLE, env_id="LunarLander-v3", value_hidden_sizes=(16, 8))
 ACROBOT = replace(CARTPOLE, env_id="Acrobot-v1", episodes=5)  # the random policy hits the 500-step limit
+#: classic_control_004's own LunarLander REINFORCE (256-128-64 nets, lr 1e-4), its first 20 episodes
+LUNAR_004 = replace(
+    seed_004_configs("LunarLander", SEED_004_BUDGETS["LunarLander"])[REINFORCE], episodes=20, test_episodes=2
+)
 
 
 def _torch_params(*modules) -> np.ndarray:
@@ -71,6 +76,7 @@ def _batched(pairs) -> tuple[BatchedDiscreteReinforce, list]:
         replace(CARTPOLE, baseline="none", init="normal"),
         LUNAR,
         replace(LUNAR, baseline="constant", baseline_value=-100.0),
+        LUNAR_004,
         ACROBOT,
     ],
     ids=[
@@ -79,6 +85,7 @@ def _batched(pairs) -> tuple[BatchedDiscreteReinforce, list]:
         "cartpole-none-normal-init",
         "lunarlander-learned-gym-lanes",
         "lunarlander-constant",
+        "lunarlander-classic-control-004",
         "acrobot-learned-truncated",
     ],
 )
@@ -154,7 +161,7 @@ def test_run_group_sends_discrete_configs_to_the_engine(monkeypatch):
     for result, (config, seed) in zip(results, pairs, strict=True):
         np.testing.assert_array_equal(result.episodes["return"], config.run(seed).episodes["return"])
     assert results[1].scalars["batch_runs"] == 1.0  # the continuous cart-pole engine still trains it
-    many = small.run_many([0])
+    many = small.run_many([0], progress=True)  # the bar counts the slowest run's episodes
     np.testing.assert_array_equal(many[0].episodes["return"], results[0].episodes["return"])
     assert built[-1] == [0]
 

@@ -254,7 +254,8 @@ class BatchedDiscreteReinforce:
 
     def train(self, progress: bool = False) -> None:
         """Train until every run has spent its episode budget; the bar counts the slowest run's episodes."""
-        bar = tqdm(total=int(self.budget.max()), disable=not progress, desc=f"REINFORCE x{len(self.seeds)}")
+        most = int(self.budget.max())
+        bar = tqdm(total=most, disable=not progress, desc=f"REINFORCE x{len(self.seeds)}")
         start = time.perf_counter()
         while len(self.run_id):
             if self.tick % _UNIFORM_BLOCK == 0:
@@ -284,7 +285,7 @@ class BatchedDiscreteReinforce:
                     self._update(k)
                 self._end_episodes(ended, wall)
                 if progress:
-                    slowest = int(self.episode.min()) if len(self.run_id) else int(self.budget.max())
+                    slowest = int(self.episode.min()) if len(self.run_id) else most
                     bar.update(slowest - bar.n)
         bar.close()
 
