@@ -23,7 +23,8 @@ algorithm. Each update reads only its own run's rows, so a run's numbers do not 
 batch (tested bitwise).
 
 Supported: any env with a Discrete action space and a time limit, every baseline (none, constant, standardized,
-learned) and init scheme, any hidden widths. Runs of one batch share the env and the network widths
+learned) and init scheme, any hidden widths (``sigma`` and ``learn_sigma`` do not apply to a categorical policy,
+as in the single run). Runs of one batch share the env and the network widths
 (:func:`batch_key`); everything else may differ per run. :func:`run_batched` is the REINFORCE entry point: it
 sends these configs here and every other one to :func:`pglab.algos.reinforce.batched.run_batched` (the
 continuous cart-pole engine, or one run at a time).
