@@ -32,7 +32,8 @@ and scattered once per update (:func:`adam_step`).
 
 Supported: ``pglab/ContinuousCartPole-v0`` (Box(1) action, +1 reward per step, i.e. ``action_penalty=0``) with
 any baseline, one hidden layer of any width (policy and value net) and fixed or learned sigma;
-:func:`run_batched` trains anything else one run at a time with ``config.run``.
+:func:`run_batched` trains anything else one run at a time with ``config.run`` (``ReinforceConfig.run_many`` first
+sends Discrete-action configs to :mod:`pglab.algos.reinforce.discrete`).
 """
 
 from __future__ import annotations
@@ -220,6 +221,13 @@ def net_grads(w1, w2, x_aug, pre, grad_out, out) -> None:
     np.multiply(c, w2[:, None, :], out=grad_w1)
     np.einsum("nih,nih->nh", c, w1, out=grad_w2)
     np.sum(grad_out, axis=1, out=grad_b2)
+
+
+def standardize(returns: np.ndarray, eps: float) -> np.ndarray:
+    """Seed 002's eq. 2: ``(v_t - mean(v)) / (std(v) + eps)`` over one episode (population std, ddof=0).
+
+    The single run's and the Discrete engine's standardized weights (this engine tabulates them per length)."""
+    return (returns - returns.mean()) / (returns.std() + eps)
 
 
 def adam_tables(steps: int) -> tuple[np.ndarray, np.ndarray]:

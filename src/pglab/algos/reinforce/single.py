@@ -12,8 +12,10 @@ the episode replace ``v_t - b_t``) or ``learned`` (eq. 4: a state-value MLP fitt
 Adam, seed 004's REINFORCE with baseline, without a gamma^t factor as in seed 004's code).
 A Discrete action space gets a categorical (softmax) policy instead (CartPole-v1, Acrobot-v1, LunarLander-v3).
 
-Random streams of a run with seed ``s`` (the batched engine :mod:`pglab.algos.reinforce.batched` draws the same numbers
-in the same order, which is what makes its runs equal to these):
+``run_many`` / ``run_group`` train many runs at once (:func:`pglab.algos.reinforce.discrete.run_batched`):
+Discrete-action configs on :mod:`pglab.algos.reinforce.discrete`, the continuous cart-pole on
+:mod:`pglab.algos.reinforce.batched`, anything else one run at a time. Random streams of a run with seed ``s`` (both
+batched engines draw the same numbers in the same order, which is what makes their runs equal to these):
 
 1. ``init``: ``SeedSequence(s).spawn(2)[0]``: the policy's layers, then the value net's (learned baseline only),
    each layer's weight ``(out, in)`` then bias (:func:`pglab.policies.mlp_init_arrays`).
@@ -37,23 +39,14 @@ from tqdm.auto import tqdm
 from pglab.algos.common.env import check_env_spaces, make_env
 from pglab.algos.common.episodic import discounted_returns, env_action, make_policy, obs_dim, run_generators
 from pglab.algos.common.evaluation import run_tests
-from pglab.algos.reinforce.batched import run_batched
+from pglab.algos.reinforce.batched import standardize
+from pglab.algos.reinforce.discrete import run_batched
 from pglab.policies import INIT_SCHEMES, GaussianMLPPolicy, ValueMLP
 from pglab.results import RunResult, episodes_frame
 from pglab.seeding import seed_everything
 from pglab.validation import check_choice, check_int, check_real, check_widths
 
 BASELINES = ("none", "constant", "standardized", "learned")
-
-
-# --------------------------------------------------------------------------------------------------
-# Returns (the returns-to-go are :func:`pglab.algos.common.episodic.discounted_returns`)
-# --------------------------------------------------------------------------------------------------
-
-
-def standardize(returns: np.ndarray, eps: float) -> np.ndarray:
-    """Seed 002's eq. 2: ``(v_t - mean(v)) / (std(v) + eps)`` over one episode (population std, ddof=0)."""
-    return (returns - returns.mean()) / (returns.std() + eps)
 
 
 # --------------------------------------------------------------------------------------------------
