@@ -24,7 +24,7 @@
 # figures show: a run's 10-episode moving average reaches the env's gymnasium `reward_threshold` (CartPole 475,
 # Acrobot −100, LunarLander 200). At default scale CartPole and Acrobot are trained with shortened budgets;
 # on LunarLander actor-critic and PPO train at seed 004's own budgets (5,000 episodes; 2.048M steps), and
-# REINFORCE (30,000 episodes, about an hour a run here) only at paper scale.
+# REINFORCE (30,000 episodes a run; its cost is projected below) only at paper scale.
 
 # %% tags=["parameters"]
 from pglab.analysis.classic_control_004 import SEED_004_BUDGETS, Budget
@@ -288,26 +288,37 @@ summary
 
 # %% [markdown]
 # ## REINFORCE on LunarLander: its projected cost
-# Below paper scale REINFORCE is not trained on LunarLander (seed 004: 30,000 episodes a run; pglab's batched
-# REINFORCE engine covers CartPole and Acrobot only, so a LunarLander run trains alone). Its cost is projected
-# from a short probe run at seed 004's settings (seed 10,000, outside the evaluation seeds): its measured cost per
-# env step, times seed 004's episodes, times the mean episode length of this build's LunarLander actor-critic
-# runs (a proxy: REINFORCE's own lengths are not known before it runs; the TimeLimit caps them at 1,000 steps).
+# Below paper scale REINFORCE is not trained on LunarLander: seed 004's 30,000 episodes a run make it this
+# notebook's most expensive arm even in pglab's batched engine for Discrete actions
+# (`pglab.algos.reinforce.discrete`: the runs act in lockstep, one gymnasium LunarLander each; Box2D's step and
+# each episode's update are not batched away, so it is about twice a run trained alone). Its cost is projected
+# from a probe at seed 004's settings: `LUNAR_RUNS` runs of `PROBE_EPISODES` episodes in one batch (seeds 10,000
+# on, outside the evaluation seeds). Their wall-clock per run-step, times `LUNAR_RUNS` × 30,000 episodes × the
+# mean episode length of this build's LunarLander actor-critic runs (a proxy: REINFORCE's own lengths are not known
+# before it runs; the TimeLimit caps them at 1,000 steps), spread over 2 cores. Where the runs were trained (paper
+# scale), their measured cost is printed beside the projection.
 
 # %%
 lunar_budget = SEED_004_BUDGETS["LunarLander"]
 probe_config = replace(seed_004_configs("LunarLander", lunar_budget, 1)[REINFORCE], episodes=PROBE_EPISODES)
-probe = run_sweep({"LunarLander | REINFORCE probe": probe_config}, [10_000], workers=1, progress=False)
+probe_seeds = range(10_000, 10_000 + LUNAR_RUNS)
+probe = run_sweep({"LunarLander | REINFORCE probe": probe_config}, probe_seeds, workers=1, progress=False)
 nb.record_runs("REINFORCE LunarLander probe", probe)
 steps_per_episode = float(episodes.loc[episodes["variant"] == lunar(ACTOR_CRITIC), "length"].mean())
-reinforce_lunar_s = projected_train_seconds(
-    probe.episodes, lunar_budget.reinforce_episodes, steps_per_episode
-)
+run_s = projected_train_seconds(probe.episodes, lunar_budget.reinforce_episodes, steps_per_episode)
 ms_per_step = 1e3 * probe.episodes["wall_s"].max() / probe.episodes["length"].sum()
+trained = scalars[scalars["variant"] == lunar(REINFORCE)]
+measured = (
+    f" Measured here: {len(trained)} runs, mean episode length"
+    f" {episodes.loc[episodes['variant'] == lunar(REINFORCE), 'length'].mean():.0f} steps, the longest batch"
+    f" trained in {trained['train_wall_s'].max() / 3600:.1f} h."
+    if len(trained)
+    else ""
+)
 markdown(
-    f"""REINFORCE on LunarLander: {ms_per_step:.2f} ms per env step (probe of {PROBE_EPISODES} episodes)
-× {lunar_budget.reinforce_episodes:,} episodes × {steps_per_episode:.0f} steps ≈ **{reinforce_lunar_s / 3600:.1f} h
-per run**, {LUNAR_RUNS * reinforce_lunar_s / 7200:.1f} h for {LUNAR_RUNS} runs on 2 cores (one run per core)."""
+    f"""REINFORCE on LunarLander: {ms_per_step:.3f} ms per run-step (probe: {LUNAR_RUNS} runs × {PROBE_EPISODES}
+episodes in one batch) × {lunar_budget.reinforce_episodes:,} episodes × {steps_per_episode:.0f} steps ≈
+**{run_s / 3600:.1f} h per run**, {LUNAR_RUNS * run_s / 7200:.1f} h for {LUNAR_RUNS} runs on 2 cores.{measured}"""
 )
 
 # %% [markdown]

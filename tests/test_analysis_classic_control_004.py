@@ -93,6 +93,9 @@ def test_projected_time_scales_the_probe_cost_per_step():
     # 3 episodes, 10 + 20 + 30 = 60 steps in 1.2 s: 0.02 s per step; 1,000 episodes of 50 steps = 50,000 steps
     probe = pd.DataFrame({"length": [10, 20, 30], "wall_s": [0.2, 0.6, 1.2]})
     assert projected_train_seconds(probe, episodes=1_000, steps_per_episode=50.0) == pytest.approx(1_000.0)
+    # a batch of two runs trained together: 60 + 40 run-steps in the batch's 1.2 s, 0.012 s per run-step
+    batch = pd.concat([probe, pd.DataFrame({"length": [15, 25], "wall_s": [0.5, 1.1]})])
+    assert projected_train_seconds(batch, episodes=1_000, steps_per_episode=50.0) == pytest.approx(600.0)
     with pytest.raises(ValueError, match="steps_per_episode > 0, got 1000, 0.0"):
         projected_train_seconds(probe, episodes=1_000, steps_per_episode=0.0)
     with pytest.raises(ValueError, match="no episodes"):

@@ -169,11 +169,12 @@ def deviation_from_mean_curve(episodes: pd.DataFrame, window: int = 10) -> pd.Se
 
 
 def projected_train_seconds(probe: pd.DataFrame, episodes: int, steps_per_episode: float) -> float:
-    """Training seconds of an ``episodes``-episode run at the per-step cost of a shorter ``probe`` run.
+    """Training seconds of an ``episodes``-episode run at the per-step cost of a shorter ``probe``.
 
-    ``probe`` is one run's episodes table (``length``, ``wall_s``: cumulative training wall-clock); the cost
-    per env step is its final wall-clock over its steps, and a run of ``episodes`` episodes of
-    ``steps_per_episode`` steps each costs that many steps at that rate.
+    ``probe`` is the episodes table (``length``, ``wall_s``: cumulative training wall-clock) of one run, or of
+    runs trained together in one batch (their ``wall_s`` is the batch's); the cost per run-step is the final
+    wall-clock over all their steps, and a run of ``episodes`` episodes of ``steps_per_episode`` steps each
+    costs that many steps at that rate.
     """
     if probe.empty:
         raise ValueError("projected_train_seconds: the probe run has no episodes")
