@@ -36,6 +36,7 @@ import numpy as np
 import pandas as pd
 from tqdm.auto import tqdm
 
+from pglab.algos.offpolicy.sparse import SparseOffPolicyActorCritic
 from pglab.algos.offpolicy.tabular import CRITICS, LinearOffPolicyActorCritic
 from pglab.envs.classic_batched import BatchedMountainCar, BatchedPendulum
 from pglab.envs.tiles import TileCoder, mountain_car_coder, pendulum_coder, pendulum_state
@@ -103,12 +104,17 @@ class TileFeatureMap:
             raise ValueError("TileFeatureMap: observations must be finite")
         return self._table[self._cell(states)]
 
+    def indices(self, obs: np.ndarray) -> np.ndarray:
+        """Indices of the active features of observations ``(N, obs_dim)``, the bias unit's last: ``(N, n_active)``,
+        distinct in each row (each tiling has its own tiles)."""
+        active = self.active(obs)
+        return np.concatenate([active, np.full((len(active), 1), self.n_tiles, dtype=active.dtype)], axis=1)
+
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         """Features of observations ``(N, obs_dim)``: float64 array ``(N, n_features)``."""
-        active = self.active(obs)
+        active = self.indices(obs)
         out = np.zeros((len(active), self.n_features))
         out[np.arange(len(active))[:, None], active] = 1.0
-        out[:, -1] = 1.0
         return out
 
 
@@ -265,7 +271,8 @@ class _OffPolicyControlConfig:
 
     # --- shared ---------------------------------------------------------------------------------
     def make_learner(self, n_runs: int, features: TileFeatureMap) -> LinearOffPolicyActorCritic:
-        """The learner with step sizes divided by the number of active features (reference §6 pitfall 12)."""
+        """The dense reference learner, step sizes divided by the number of active features (reference §6
+        pitfall 12). :meth:`train` runs its fast equal, ``SparseOffPolicyActorCritic(make_learner(...))``."""
         scale = 1.0 / features.n_active
         alpha_h = self.alpha / 100 if self.alpha_h is None else self.alpha_h
         return LinearOffPolicyActorCritic(
@@ -293,7 +300,7 @@ class _OffPolicyControlConfig:
         seeds = check_seeds(seeds)
         n_runs = len(seeds)
         features = self.features()
-        learner = self.make_learner(n_runs, features)
+        learner = SparseOffPolicyActorCritic(self.make_learner(n_runs, features))
         env = self.make_env(n_runs, self.behaviour_cap)
         streams = [np.random.SeedSequence(seed).spawn(2) for seed in seeds]
         start_rngs = [np.random.default_rng(s[0]) for s in streams]
@@ -320,50 +327,43 @@ class _OffPolicyControlConfig:
         self, env, obs, first, start_rngs, action_rngs, features
     ) -> tuple[dict, object, object]:
         """1. A block of behaviour data (it does not depend on the learner), tile-coded at once. Returns the block
-        (``phi``, ``phi_next`` with phi(terminal) = 0, actions, behaviour probabilities, rewards, ends) and the
-        envs' observation and first-step flags after it."""
+        (observations, actions, behaviour probabilities, rewards, ends, and the active feature indices ``active``
+        and ``active_next`` of S_t and S_{t+1}, shape (T, R, n_active); ``live`` = 0 where S_{t+1} is terminal,
+        phi(terminal) = 0, while truncation bootstraps) and the envs' observation and first-step flags after it."""
         draws = [self.behaviour(rng, BLOCK_STEPS) for rng in action_rngs]
-        block = {key: [] for key in ("obs", "next_obs", "reward", "terminated", "done", "first")}
-        block["actions"] = np.stack([a for a, _ in draws], axis=1)
-        block["b_prob"] = np.array([p for _, p in draws])
+        keys = ("obs", "next_obs", "reward", "terminated", "done", "first")
+        steps = {key: [] for key in keys}
+        actions = np.stack([a for a, _ in draws], axis=1)
         for t in range(BLOCK_STEPS):
-            next_obs, reward, terminated, truncated = env.step(block["actions"][t])
+            next_obs, reward, terminated, truncated = env.step(actions[t])
             done = terminated | truncated
-            for key, value in zip(
-                ("obs", "next_obs", "reward", "terminated", "done", "first"),
-                (obs, next_obs, reward, terminated, done, first),
-                strict=True,
-            ):
-                block[key].append(value)
+            for key, value in zip(keys, (obs, next_obs, reward, terminated, done, first), strict=True):
+                steps[key].append(value)
             obs = env.reset(start_rngs, done) if done.any() else next_obs
             first = done
-        shape = (BLOCK_STEPS, len(action_rngs), features.n_features)
-        block["phi"] = features(np.concatenate(block["obs"])).reshape(shape)
-        block["phi_next"] = features(np.concatenate(block["next_obs"])).reshape(shape)
-        block["phi_next"] *= ~np.array(block["terminated"])[
-            ..., None
-        ]  # phi(terminal) = 0; truncation bootstraps
+        block = {key: np.array(value) for key, value in steps.items()}
+        block["actions"], block["b_prob"] = actions, np.array([p for _, p in draws])
+        for key, source in (("active", "obs"), ("active_next", "next_obs")):
+            flat = block[source].reshape(-1, block[source].shape[-1])
+            block[key] = features.indices(flat).reshape(BLOCK_STEPS, len(action_rngs), features.n_active)
+        block["live"] = (~block["terminated"]).astype(np.float64)
+        block["any_done"] = block["done"].any(axis=1).tolist()
         return block, obs, first
 
-    def _learn_block(self, learner, block: dict, runs: _Runs) -> None:
+    def _learn_block(self, learner: SparseOffPolicyActorCritic, block: dict, runs: _Runs) -> None:
         """2. Learn from a block step by step; a run is evaluated when it completes eval_every episodes."""
+        *inputs, inv_b = learner.block_inputs(block)
         for t in range(BLOCK_STEPS):
-            learner.step(
-                block["phi"][t],
-                block["actions"][t],
-                block["reward"][t],
-                block["phi_next"][t],
-                block["first"][t],
-                block["b_prob"],
-            )
-            done = block["done"][t]
+            learner.update_active(*(x[t] for x in inputs), inv_b)
             runs.episode_return += block["reward"][t]
             runs.episode_length += 1
-            for r in np.flatnonzero(done & (runs.finished < self.episodes)).tolist():
-                runs.episode_ended(r)
-            runs.episode_return[done], runs.episode_length[done] = 0.0, 0
-            if (runs.finished >= self.episodes).all():
-                break
+            if block["any_done"][t]:
+                done = block["done"][t]
+                for r in np.flatnonzero(done & (runs.finished < self.episodes)).tolist():
+                    runs.episode_ended(r)
+                runs.episode_return[done], runs.episode_length[done] = 0.0, 0
+                if (runs.finished >= self.episodes).all():
+                    break
 
     def _result(
         self, returns, lengths, walls, evals, wall: float, w: np.ndarray, theta: np.ndarray

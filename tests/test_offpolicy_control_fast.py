@@ -1,0 +1,167 @@
+"""The fast learner of the control tasks (:mod:`pglab.algos.offpolicy.sparse`) against the dense reference
+``LinearOffPolicyActorCritic.step`` (tabular.py), step by step on real Mountain Car and Pendulum behaviour blocks:
+every variant, TD and GTD critics, across episode starts, truncations and terminations."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pytest
+
+from pglab.algos.offpolicy.control import (
+    MOUNTAIN_CAR_STEP_SIZES,
+    MountainCarOffPolicyConfig,
+    PendulumOffPolicyConfig,
+)
+from pglab.algos.offpolicy.sparse import SparseOffPolicyActorCritic
+from pglab.algos.offpolicy.tabular import LinearOffPolicyActorCritic
+from pglab.envs.classic_batched import BatchedMountainCar
+
+STATE = ("w", "h", "theta", "e", "psi", "F", "rho_prev")
+N_RUNS, N_BLOCKS = 3, 6  # 6,000 steps per run
+
+
+class _NearGoalMountainCar(BatchedMountainCar):
+    """MountainCar-v0's dynamics with starts near the goal (x in [0.2, 0.45], v in [-0.02, 0.04]), so random
+    behaviour reaches it in some episodes and rolls back into the valley in others."""
+
+    def _draw_start(self, rng: np.random.Generator) -> np.ndarray:
+        return np.array([rng.uniform(low=0.2, high=0.45), rng.uniform(low=-0.02, high=0.04)])
+
+
+@dataclass(frozen=True)
+class _NearGoalConfig(MountainCarOffPolicyConfig):
+    def make_env(self, n_envs: int, max_episode_steps: int | None) -> BatchedMountainCar:
+        return _NearGoalMountainCar(n_envs, max_episode_steps)
+
+
+def _blocks(config, n_runs: int, n_blocks: int):
+    """Consecutive behaviour blocks of seeds 0 .. n_runs - 1, made by the trainer's own block generator."""
+    features = config.features()
+    env = config.make_env(n_runs, config.behaviour_cap)
+    streams = [np.random.SeedSequence(seed).spawn(2) for seed in range(n_runs)]
+    start_rngs = [np.random.default_rng(s[0]) for s in streams]
+    action_rngs = [np.random.default_rng(s[1]) for s in streams]
+    obs, first = env.reset(start_rngs), np.ones(n_runs, dtype=bool)
+    blocks = []
+    for _ in range(n_blocks):
+        block, obs, first = config._behaviour_block(env, obs, first, start_rngs, action_rngs, features)
+        blocks.append(block)
+    return blocks, features
+
+
+def _assert_same_state(fast, dense, where: str) -> None:
+    for name in STATE:
+        expected = getattr(dense, name)
+        scale = max(float(np.abs(expected).max()), 1e-300)
+        np.testing.assert_allclose(
+            getattr(fast, name), expected, rtol=0, atol=1e-12 * scale, err_msg=f"{name} at {where}"
+        )
+
+
+def _compare(reference: LinearOffPolicyActorCritic, blocks, features, seed: int = 0) -> None:
+    """Start both learners from the same random state and walk both through the blocks."""
+    rng = np.random.default_rng(seed)
+    reference.w[:] = rng.normal(scale=0.5, size=reference.w.shape)
+    reference.theta[:] = rng.normal(scale=0.05, size=reference.theta.shape)
+    fast = SparseOffPolicyActorCritic(reference)
+    _assert_same_state(fast, reference, "the start")
+    steps = 0
+    for block in blocks:
+        phi_shape = (*block["active"].shape[:2], features.n_features)
+        phi = features(block["obs"].reshape(-1, block["obs"].shape[-1])).reshape(phi_shape)
+        phi_next = features(block["next_obs"].reshape(-1, block["obs"].shape[-1])).reshape(phi_shape)
+        phi_next *= ~block["terminated"][..., None]  # phi(terminal) = 0; truncation bootstraps
+        *inputs, inv_b = fast.block_inputs(block)
+        for t in range(len(phi)):
+            reference.step(
+                phi[t],
+                block["actions"][t],
+                block["reward"][t],
+                phi_next[t],
+                block["first"][t],
+                block["b_prob"],
+            )
+            fast.update_active(*(x[t] for x in inputs), inv_b)
+            steps += 1
+            if steps % 1_000 == 0 or block["done"][t].any():
+                _assert_same_state(fast, reference, f"step {steps}")
+    assert steps >= 5_000
+    assert np.isfinite(reference.theta).all() and np.abs(reference.theta).max() > 0.1  # it learned something
+
+
+MOUNTAIN_CAR_CASES = [  # (algorithm, lambda, critic, alpha, beta): figure F5's variants and GTD critics
+    ("offpac", 0.0, "td", *MOUNTAIN_CAR_STEP_SIZES["offpac", 0.0]),
+    ("gac", 0.5, "td", *MOUNTAIN_CAR_STEP_SIZES["gac", 0.5]),
+    ("gac", 0.9, "td", *MOUNTAIN_CAR_STEP_SIZES["gac", 0.9]),
+    ("gac", 0.9, "gtd", 0.01, 0.01),
+    ("offpac", 0.5, "gtd", 0.1, 0.1),
+]
+
+
+@pytest.mark.parametrize(("algorithm", "lam", "critic", "alpha", "beta"), MOUNTAIN_CAR_CASES)
+def test_fast_equals_dense_on_mountain_car(algorithm, lam, critic, alpha, beta):
+    """6,000 steps of 3 runs with episode starts, truncations (cap 400) and terminations (starts near the goal)."""
+    config = _NearGoalConfig(
+        algorithm=algorithm, lam=lam, critic=critic, alpha=alpha, beta=beta, behaviour_cap=400
+    )
+    blocks, features = _blocks(config, N_RUNS, N_BLOCKS)
+    terminated = sum(int(b["terminated"].sum()) for b in blocks)
+    truncated = sum(int((b["done"] & ~b["terminated"]).sum()) for b in blocks)
+    assert terminated >= 10 and truncated >= 3  # the blocks cross both kinds of episode end
+    _compare(config.make_learner(N_RUNS, features), blocks, features)
+
+
+@pytest.mark.parametrize(
+    ("algorithm", "lam", "critic"), [("gac", 0.5, "td"), ("offpac", 0.0, "gtd"), ("gac", 0.9, "gtd")]
+)
+def test_fast_equals_dense_on_pendulum(algorithm, lam, critic):
+    """Pendulum's linear Gaussian actor: 6,000 steps of 3 runs, 30 truncated episodes each."""
+    config = PendulumOffPolicyConfig(algorithm=algorithm, lam=lam, critic=critic)
+    blocks, features = _blocks(config, N_RUNS, N_BLOCKS)
+    _compare(config.make_learner(N_RUNS, features), blocks, features)
+
+
+def test_fast_equals_dense_with_unequal_lambdas_start_interest_and_growing_traces():
+    """What the configs do not use but the learner supports: lambda_actor != lambda_critic (two trace scales),
+    interest at episode starts, and gamma lambda = 1 (c = rho up to 3: trace scales grow as well as shrink)."""
+    config = _NearGoalConfig(lam=0.9, behaviour_cap=400)
+    blocks, features = _blocks(config, N_RUNS, N_BLOCKS)
+    for lam_critic, lam_actor, gamma in ((0.9, 0.5, 0.99), (1.0, 1.0, 1.0)):
+        reference = LinearOffPolicyActorCritic(
+            config.make_policy(features.n_features),
+            N_RUNS,
+            features.n_features,
+            gamma=gamma,
+            lam_critic=lam_critic,
+            lam_actor=lam_actor,
+            alpha=0.001,
+            beta=0.001,
+            critic="gtd",
+            alpha_h=0.0001,
+            emphatic=True,
+            interest="start",
+        )
+        _compare(reference, blocks, features)
+
+
+def test_feature_indices_are_the_dense_features():
+    """indices(obs) lists exactly the ones of features(obs), the bias unit last, each index once."""
+    features = MountainCarOffPolicyConfig().features()
+    rng = np.random.default_rng(0)
+    obs = np.stack([rng.uniform(-1.2, 0.6, 500), rng.uniform(-0.07, 0.07, 500)], axis=1).astype(np.float32)
+    index = features.indices(obs)
+    assert index.shape == (500, 9) and (index[:, -1] == features.n_features - 1).all()
+    assert all(len(set(row)) == 9 for row in index.tolist())
+    phi = features(obs)
+    np.testing.assert_array_equal(np.sort(index, axis=1), np.stack([np.flatnonzero(row) for row in phi]))
+
+
+def test_properties_are_copies_of_the_state():
+    """Writing into a property does not change the learner (they are computed from its scaled state)."""
+    config = MountainCarOffPolicyConfig()
+    features = config.features()
+    fast = SparseOffPolicyActorCritic(config.make_learner(2, features))
+    fast.w[:] = 1.0
+    assert (fast.w == 0).all()
