@@ -1,7 +1,10 @@
 """Off-PAC / GAC(lambda) throughput on tile-coded Mountain Car: the dense reference against the fast path.
 
 Both learn from the same behaviour blocks of ``MountainCarOffPolicyConfig`` (default: GAC(0.9), TD critic, 8 x 8
-tilings + bias, behaviour episodes of up to 5,000 steps), in the same call, R = 1 and R = 15 runs in lockstep:
+tilings + bias, behaviour episodes of up to 5,000 steps), in the same call, R = 1 and R = 15 runs in lockstep,
+from the same state: the fast learner's after ``--warmup`` blocks (20,000 steps; a policy that has learned, as in
+most of a paper-scale run, where a peaked pi makes rho ~ 0 and so trace restarts frequent; from theta = 0 the
+fast path is faster still):
 
 (a) dense: the blocks' features built as dense phi (N, n_features), then
     ``LinearOffPolicyActorCritic.step`` step by step (what the trainer did before the fast path);
@@ -12,7 +15,7 @@ Simulating and tile-coding a block (common to both) is timed once and added to e
 100 behaviour episodes). CPU seconds of this process, the variants interleaved; the median of the repeats.
 On a loaded machine only the ratios mean something.
 
-    .venv/bin/python benchmarks/offpolicy_control_throughput.py [--blocks 2] [--repeats 3]
+    .venv/bin/python benchmarks/offpolicy_control_throughput.py [--blocks 2] [--repeats 3] [--warmup 20]
 
 The last line reads ``ratio: fast/dense=<b/a>`` for R = 15.
 """
@@ -20,6 +23,7 @@ The last line reads ``ratio: fast/dense=<b/a>`` for R = 15.
 from __future__ import annotations
 
 import argparse
+import copy
 import os
 import statistics
 import time
@@ -49,9 +53,23 @@ def behaviour_blocks(config, n_runs: int, n_blocks: int) -> tuple[list[dict], fl
     return blocks, time.process_time() - cpu, features
 
 
-def dense_learning(config, blocks: list[dict], features) -> float:
-    """(a): CPU seconds of dense features and the dense update over the blocks."""
+def learned_state(config, blocks: list[dict], features) -> SparseOffPolicyActorCritic:
+    """The fast learner after learning from ``blocks`` (the warm-up): rates are then measured on a policy that
+    has learned something, as in most of a paper-scale run (a peaked pi makes rho ~ 0, hence c ~ 0, frequent)."""
+    learner = SparseOffPolicyActorCritic(config.make_learner(len(blocks[0]["b_prob"]), features))
+    with np.errstate(over="ignore", invalid="ignore"):
+        for block in blocks:
+            *inputs, inv_b = learner.block_inputs(block)
+            for t in range(len(block["actions"])):
+                learner.update_active(*(x[t] for x in inputs), inv_b)
+    return learner
+
+
+def dense_learning(config, blocks: list[dict], features, start: SparseOffPolicyActorCritic) -> float:
+    """(a): CPU seconds of dense features and the dense update over the blocks, from the state ``start``."""
     learner = config.make_learner(len(blocks[0]["b_prob"]), features)
+    for name in ("w", "h", "theta", "e", "psi", "F", "rho_prev"):
+        getattr(learner, name)[:] = getattr(start, name)
     cpu = time.process_time()
     with np.errstate(over="ignore", invalid="ignore"):
         for block in blocks:
@@ -71,15 +89,16 @@ def dense_learning(config, blocks: list[dict], features) -> float:
     return time.process_time() - cpu
 
 
-def fast_learning(config, blocks: list[dict], features) -> float:
-    """(b): CPU seconds of the fast update over the blocks (with its block-level index preparation)."""
-    learner = SparseOffPolicyActorCritic(config.make_learner(len(blocks[0]["b_prob"]), features))
+def fast_learning(blocks: list[dict], start: SparseOffPolicyActorCritic) -> float:
+    """(b): CPU seconds of the fast update over the blocks (with its block-level index preparation) from the
+    state ``start`` (a copy of it learns)."""
+    learner = copy.deepcopy(start)
     cpu = time.process_time()
     with np.errstate(over="ignore", invalid="ignore"):
         for block in blocks:
-            inputs = learner.block_inputs(block)
+            *inputs, inv_b = learner.block_inputs(block)
             for t in range(len(block["actions"])):
-                learner.update_active(*(x[t] for x in inputs[:-1]), inputs[-1])
+                learner.update_active(*(x[t] for x in inputs), inv_b)
     return time.process_time() - cpu
 
 
@@ -89,15 +108,19 @@ def main() -> None:
         "--blocks", type=int, default=2, help="behaviour blocks (1,000 steps each) per repeat"
     )
     parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--warmup", type=int, default=20, help="blocks learned (fast) before measuring")
     args = parser.parse_args()
     ratios = {}
     for n_runs in (1, 15):
         rates = {"dense": [], "fast": []}
-        for _ in range(args.repeats):
-            blocks, common, features = behaviour_blocks(CONFIG, n_runs, args.blocks)
-            run_steps = n_runs * sum(len(b["actions"]) for b in blocks)
-            dense = dense_learning(CONFIG, blocks, features)
-            fast = fast_learning(CONFIG, blocks, features)
+        blocks, common, features = behaviour_blocks(CONFIG, n_runs, args.warmup + args.repeats * args.blocks)
+        common *= args.blocks / len(blocks)  # CPU seconds of simulating and coding one repeat's blocks
+        start = learned_state(CONFIG, blocks[: args.warmup], features)
+        for repeat in range(args.repeats):
+            measured = blocks[args.warmup + repeat * args.blocks :][: args.blocks]
+            run_steps = n_runs * sum(len(b["actions"]) for b in measured)
+            dense = dense_learning(CONFIG, measured, features, start)
+            fast = fast_learning(measured, start)
             rates["dense"].append(run_steps / (common + dense))
             rates["fast"].append(run_steps / (common + fast))
             print(

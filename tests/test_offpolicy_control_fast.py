@@ -123,27 +123,41 @@ def test_fast_equals_dense_on_pendulum(algorithm, lam, critic):
     _compare(config.make_learner(N_RUNS, features), blocks, features)
 
 
-def test_fast_equals_dense_with_unequal_lambdas_start_interest_and_growing_traces():
-    """What the configs do not use but the learner supports: lambda_actor != lambda_critic (two trace scales),
-    interest at episode starts, and gamma lambda = 1 (c = rho up to 3: trace scales grow as well as shrink)."""
-    config = _NearGoalConfig(lam=0.9, behaviour_cap=400)
+def test_fast_equals_dense_with_start_interest_and_growing_traces():
+    """What the configs do not use but the learner supports: interest at episode starts only, and
+    gamma lambda = 1 (c = rho, up to 3: the trace scale grows as well as shrinks)."""
+    config = _NearGoalConfig(behaviour_cap=400)
     blocks, features = _blocks(config, N_RUNS, N_BLOCKS)
-    for lam_critic, lam_actor, gamma in ((0.9, 0.5, 0.99), (1.0, 1.0, 1.0)):
-        reference = LinearOffPolicyActorCritic(
-            config.make_policy(features.n_features),
-            N_RUNS,
-            features.n_features,
-            gamma=gamma,
-            lam_critic=lam_critic,
-            lam_actor=lam_actor,
-            alpha=0.001,
-            beta=0.001,
-            critic="gtd",
-            alpha_h=0.0001,
-            emphatic=True,
-            interest="start",
-        )
-        _compare(reference, blocks, features)
+    reference = LinearOffPolicyActorCritic(
+        config.make_policy(features.n_features),
+        N_RUNS,
+        features.n_features,
+        gamma=1.0,
+        lam_critic=1.0,
+        lam_actor=1.0,
+        alpha=0.001,
+        beta=0.001,
+        critic="gtd",
+        alpha_h=0.0001,
+        emphatic=True,
+        interest="start",
+    )
+    _compare(reference, blocks, features)
+
+
+def test_unequal_lambdas_are_refused():
+    features = MountainCarOffPolicyConfig().features()
+    options = dict(gamma=0.9, alpha=0.1, beta=0.1)
+    dense = LinearOffPolicyActorCritic(
+        MountainCarOffPolicyConfig().make_policy(features.n_features),
+        1,
+        features.n_features,
+        lam_critic=0.9,
+        lam_actor=0.5,
+        **options,
+    )
+    with pytest.raises(ValueError, match="lam_actor must equal lam_critic"):
+        SparseOffPolicyActorCritic(dense)
 
 
 def test_feature_indices_are_the_dense_features():

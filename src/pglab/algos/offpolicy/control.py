@@ -2,13 +2,18 @@
 (seed 000, examples 3 and 4; reference ``offpolicy_actor_critic.md`` §4.5-4.6, figures F5 and F6).
 
 The learner is :class:`pglab.algos.offpolicy.tabular.LinearOffPolicyActorCritic` (its docstring has the update
-equations); this module supplies behaviour data, features and the evaluation protocol:
+equations; :meth:`~_OffPolicyControlConfig.make_learner` builds it, the dense reference). Training runs its fast
+equal for binary features, :class:`pglab.algos.offpolicy.sparse.SparseOffPolicyActorCritic`: gathers and
+scatters on the n_active feature indices and lazily scaled traces, equal to the dense update to rounding
+(tested step by step, 1e-12 relative); ``benchmarks/offpolicy_control_throughput.py`` measures the two.
+This module supplies behaviour data, features and the evaluation protocol:
 
 - **Behaviour.** Uniform random and independent of the learner: Mountain Car b(a|s) = 1/3 (rho = 3 pi(a|s)),
   Pendulum b = U[-2, 2] with density 1/4 (rho = 4 N(a; mu, sigma^2), the unclipped density at the torque
   actually sent). Environments are the batched twins of gymnasium's MountainCar-v0 / Pendulum-v1
   (:mod:`pglab.envs.classic_batched`). Behaviour episodes are truncated at a cap, and truncation bootstraps.
-- **Features.** Tiles of the (clipped) state from :mod:`pglab.envs.tiles` plus a bias unit, binary and dense.
+- **Features.** Tiles of the (clipped) state from :mod:`pglab.envs.tiles` plus a bias unit, binary (the trainer
+  uses their indices, :meth:`TileFeatureMap.indices`; ``TileFeatureMap(obs)`` gives the dense features).
   Every tile a state can reach gets its index before learning (:class:`TileFeatureMap`), so indices do
   not depend on the order states are visited. The step sizes are divided by the number of active features
   (num_tilings + 1): reference §6 pitfall 12.
