@@ -43,6 +43,7 @@ bench: setup
 	$(PY) benchmarks/reinforce_throughput.py
 	$(PY) benchmarks/ppo_speed.py
 	$(PY) benchmarks/actor_critic_throughput.py
+	$(PY) benchmarks/offpolicy_control_throughput.py
 
 constraints:
 	$(PY) -m pip freeze --exclude-editable | grep -v '^pglab' > constraints.txt

@@ -179,3 +179,24 @@ def test_properties_are_copies_of_the_state():
     fast = SparseOffPolicyActorCritic(config.make_learner(2, features))
     fast.w[:] = 1.0
     assert (fast.w == 0).all()
+
+
+def test_run_many_equals_run_with_mixed_foldings():
+    """Five runs in lockstep fold sometimes one run (row by row), sometimes most (whole arrays): each run's
+    parameters still equal its run alone, number for number."""
+    config = MountainCarOffPolicyConfig(
+        lam=0.9,
+        alpha=0.1,
+        beta=0.1,
+        episodes=2,
+        eval_every=2,
+        behaviour_cap=400,
+        eval_max_steps=20,
+        eval_episodes=1,
+    )
+    seeds = [0, 1, 2, 3, 4]
+    together = config.train(seeds)
+    for r, seed in enumerate(seeds):
+        alone = config.train([seed])
+        np.testing.assert_array_equal(alone.w[0], together.w[r])
+        np.testing.assert_array_equal(alone.theta[0], together.theta[r])
