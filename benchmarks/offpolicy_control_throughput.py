@@ -1,10 +1,11 @@
-"""Off-PAC / GAC(lambda) throughput on tile-coded Mountain Car: the dense reference against the fast path.
+"""Off-PAC / GAC(lambda) throughput on tile-coded Mountain Car (or Pendulum, ``--task pendulum``): the dense
+reference against the fast path.
 
-Both learn from the same behaviour blocks of ``MountainCarOffPolicyConfig`` (default: GAC(0.9), TD critic, 8 x 8
-tilings + bias, behaviour episodes of up to 5,000 steps), in the same call, R = 1 and R = 15 runs in lockstep,
-from the same state: the fast learner's after ``--warmup`` blocks (20,000 steps; a policy that has learned, as in
-most of a paper-scale run, where a peaked pi makes rho ~ 0 and so trace restarts frequent; from theta = 0 the
-fast path is faster still):
+Both learn from the same behaviour blocks of the task's default config (Mountain Car: GAC(0.9), TD critic, 8 x 8
+tilings + bias, behaviour episodes of up to 5,000 steps; Pendulum: GAC(0.5), 200-step episodes), in the same
+call, R = 1 and R = 15 runs in lockstep (``--runs``), from the same state: the fast learner's after ``--warmup``
+blocks (20,000 steps). That is a policy that has learned, as in most of a paper-scale run, where a peaked pi
+makes rho ~ 0, so c ~ 0 and the fast path's foldings (sparse.py) frequent; from theta = 0 it is faster still.
 
 (a) dense: the blocks' features built as dense phi (N, n_features), then
     ``LinearOffPolicyActorCritic.step`` step by step (what the trainer did before the fast path);
@@ -15,7 +16,7 @@ Simulating and tile-coding a block (common to both) is timed once and added to e
 100 behaviour episodes). CPU seconds of this process, the variants interleaved; the median of the repeats.
 On a loaded machine only the ratios mean something.
 
-    .venv/bin/python benchmarks/offpolicy_control_throughput.py [--blocks 2] [--repeats 3] [--warmup 20]
+    .venv/bin/python benchmarks/offpolicy_control_throughput.py [--blocks 2] [--repeats 3] [--warmup 20] [--task pendulum] [--runs 1 15]
 
 The last line reads ``ratio: fast/dense=<b/a>`` for R = 15.
 """
@@ -32,10 +33,11 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import numpy as np  # noqa: E402
 
-from pglab.algos.offpolicy.control import MountainCarOffPolicyConfig  # noqa: E402
+from pglab.algos.offpolicy.control import MountainCarOffPolicyConfig, PendulumOffPolicyConfig  # noqa: E402
 from pglab.algos.offpolicy.sparse import SparseOffPolicyActorCritic  # noqa: E402
 
-CONFIG = MountainCarOffPolicyConfig()
+#: The default configurations (GAC(0.9) on Mountain Car, GAC(0.5) on Pendulum), by ``--task``.
+CONFIGS = {"mountain_car": MountainCarOffPolicyConfig(), "pendulum": PendulumOffPolicyConfig()}
 
 
 def behaviour_blocks(config, n_runs: int, n_blocks: int) -> tuple[list[dict], float, object]:
@@ -109,17 +111,22 @@ def main() -> None:
     )
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--warmup", type=int, default=20, help="blocks learned (fast) before measuring")
+    parser.add_argument("--task", choices=sorted(CONFIGS), default="mountain_car")
+    parser.add_argument(
+        "--runs", type=int, nargs="+", default=[1, 15], help="runs in lockstep (R) to measure"
+    )
     args = parser.parse_args()
+    config = CONFIGS[args.task]
     ratios = {}
-    for n_runs in (1, 15):
+    for n_runs in args.runs:
         rates = {"dense": [], "fast": []}
-        blocks, common, features = behaviour_blocks(CONFIG, n_runs, args.warmup + args.repeats * args.blocks)
+        blocks, common, features = behaviour_blocks(config, n_runs, args.warmup + args.repeats * args.blocks)
         common *= args.blocks / len(blocks)  # CPU seconds of simulating and coding one repeat's blocks
-        start = learned_state(CONFIG, blocks[: args.warmup], features)
+        start = learned_state(config, blocks[: args.warmup], features)
         for repeat in range(args.repeats):
             measured = blocks[args.warmup + repeat * args.blocks :][: args.blocks]
             run_steps = n_runs * sum(len(b["actions"]) for b in measured)
-            dense = dense_learning(CONFIG, measured, features, start)
+            dense = dense_learning(config, measured, features, start)
             fast = fast_learning(measured, start)
             rates["dense"].append(run_steps / (common + dense))
             rates["fast"].append(run_steps / (common + fast))
@@ -135,7 +142,8 @@ def main() -> None:
             f" fast {fast_rate:,.0f} ({1e6 / fast_rate:.1f} us); median ratio {ratios[n_runs]:.2f}",
             flush=True,
         )
-    print(f"ratio: fast/dense={ratios[15]:.2f}")
+    if 15 in ratios:
+        print(f"ratio: fast/dense={ratios[15]:.2f}")
 
 
 if __name__ == "__main__":

@@ -65,7 +65,7 @@ class SparseOffPolicyActorCritic:
             reference.start_interest,
         )
         self.F, self.rho_prev = reference.F.copy(), reference.rho_prev.copy()
-        n_runs, n_blocks, n_features = reference.theta.shape
+        n_runs, n_theta_rows, n_features = reference.theta.shape  # blocks: w, then theta's rows
         self._u = np.concatenate([reference.w[:, None], reference.theta], axis=1)  # (R, 1 + P, K)
         self._hat = np.concatenate([reference.e[:, None], reference.psi], axis=1)
         self._k = np.zeros((n_runs, 2))  # k_w, k_theta
@@ -82,9 +82,8 @@ class SparseOffPolicyActorCritic:
         self._ones = np.ones((n_runs, 1))  # phi on the active entries (broadcast)
         self._columns = np.zeros(0, dtype=np.int64)  # which k (0: w, 1: theta) each gathered entry moves with
         runs = np.arange(n_runs)
-        self._block_offset = ((runs[:, None] * (1 + n_blocks) + np.arange(1 + n_blocks)) * n_features)[
-            :, :, None
-        ]
+        n_blocks = 1 + n_theta_rows
+        self._block_offset = ((runs[:, None] * n_blocks + np.arange(n_blocks)) * n_features)[:, :, None]
         self._row_offset = (runs * n_features)[:, None]
 
     # --- the state, as the dense learner holds it --------------------------------------------------------
