@@ -14,7 +14,7 @@ from pglab.algos.offpolicy.control import (
     MountainCarOffPolicyConfig,
     PendulumOffPolicyConfig,
 )
-from pglab.algos.offpolicy.sparse import SparseOffPolicyActorCritic
+from pglab.algos.offpolicy.sparse import SCALE_BOUND, SparseOffPolicyActorCritic
 from pglab.algos.offpolicy.tabular import LinearOffPolicyActorCritic
 from pglab.envs.classic_batched import BatchedMountainCar
 
@@ -60,11 +60,12 @@ def _assert_same_state(fast, dense, where: str) -> None:
         )
 
 
-def _compare(reference: LinearOffPolicyActorCritic, blocks, features, seed: int = 0) -> None:
-    """Start both learners from the same random state and walk both through the blocks."""
-    rng = np.random.default_rng(seed)
-    reference.w[:] = rng.normal(scale=0.5, size=reference.w.shape)
-    reference.theta[:] = rng.normal(scale=0.05, size=reference.theta.shape)
+def _compare(reference: LinearOffPolicyActorCritic, blocks, features, random_start: bool = True) -> None:
+    """Start both learners from the same (random, or the reference's) state and walk both through the blocks."""
+    if random_start:
+        rng = np.random.default_rng(0)
+        reference.w[:] = rng.normal(scale=0.5, size=reference.w.shape)
+        reference.theta[:] = rng.normal(scale=0.05, size=reference.theta.shape)
     fast = SparseOffPolicyActorCritic(reference)
     _assert_same_state(fast, reference, "the start")
     steps = 0
@@ -200,3 +201,19 @@ def test_run_many_equals_run_with_mixed_foldings():
         alone = config.train([seed])
         np.testing.assert_array_equal(alone.w[0], together.w[r])
         np.testing.assert_array_equal(alone.theta[0], together.theta[r])
+
+
+@pytest.mark.slow
+def test_fast_equals_dense_into_the_learned_phase():
+    """30,000 steps of GAC(0.9) at figure F5's step sizes from theta = 0: the policy becomes peaked enough that
+    rho ~ 0 forces foldings (c < 1 / SCALE_BOUND) at hundreds of steps, and the two learners still agree to 1e-12."""
+    config = MountainCarOffPolicyConfig()
+    blocks, features = _blocks(config, N_RUNS, 30)
+    reference = config.make_learner(N_RUNS, features)
+    _compare(reference, blocks, features, random_start=False)
+    # a peaked policy: in the last block, c = gamma lambda rho < 1 / SCALE_BOUND (a folding) at > 1% of the steps
+    last = blocks[-1]
+    phi = features(last["obs"].reshape(-1, 2)).reshape(*last["active"].shape[:2], features.n_features)
+    pi = reference.policy.probs(reference.theta[None], phi)
+    rho = 3.0 * np.take_along_axis(pi, last["actions"][..., None], axis=-1)[..., 0]
+    assert (config.gamma * config.lam * rho < 1.0 / SCALE_BOUND).mean() > 0.01
