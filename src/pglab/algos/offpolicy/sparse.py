@@ -20,10 +20,11 @@ indices of the active features instead of a dense phi, and every per-step operat
   on Mountain Car and Pendulum behaviour, w, theta and traces within 1e-12 relative).
 
 What is left dense is the folding and, for GTD, the dot product h . e. A run folds every few steps at
-lambda = 0.9 with pi near uniform (c ~ 0.9), but whenever c is tiny: at lambda = 0 every step, and once pi is
-peaked most steps (rho = pi / b ~ 0 for the actions pi avoids), so the gain over the dense update shrinks as the
-policy learns (``benchmarks/offpolicy_control_throughput.py`` measures it on a learned policy). The active
-indices of a state must be distinct (each tiling has its own tiles).
+lambda = 0.9 with pi near uniform (c ~ 0.9), but also whenever c is tiny, which a peaked pi makes frequent
+(rho = pi / b ~ 0 for the actions pi avoids), so the gain over the dense update shrinks as the policy learns
+(``benchmarks/offpolicy_control_throughput.py`` measures it on a learned policy). A run with c = 0 at two
+consecutive steps (lambda = 0: every step) has x_hat nonzero only on the previous step's entries, and its
+folding touches only those. The active indices of a state must be distinct (each tiling has its own tiles).
 """
 
 from __future__ import annotations
@@ -79,6 +80,9 @@ class SparseOffPolicyActorCritic:
             self._u_h.reshape(-1),
         )
         self._updates = 0  # counts update_active calls (the folding schedule)
+        # runs whose x_hat is nonzero only on the last step's entries (_last into u, _last_h into u_h)
+        self._sparse = np.zeros(n_runs, dtype=bool)
+        self._last = self._last_h = np.zeros((n_runs, 0), dtype=np.int64)
         self._ones = np.ones((n_runs, 1))  # phi on the active entries (broadcast)
         self._columns = np.zeros(0, dtype=np.int64)  # which k (0: w, 1: theta) each gathered entry moves with
         runs = np.arange(n_runs)
@@ -143,6 +147,21 @@ class SparseOffPolicyActorCritic:
         whole arrays are updated, the other runs with k = 0 and scale = 1 (which leave their numbers as they are),
         so a run's numbers never depend on the other runs of the batch."""
         fold = ~((self._scale >= 1.0 / bound) & (self._scale <= bound))
+        # c = 0 where x_hat is nonzero only on the last step's entries: fold and clear those entries only
+        clear = fold & self._sparse & (self._scale == 0.0)
+        if clear.any():
+            rows = np.flatnonzero(clear)
+            last, n_active = self._last[rows], self._last_h.shape[1]
+            self._u_flat[last] += self._k[rows][:, self._columns[: last.shape[1]]] * self._hat_flat[last]
+            if self.gtd:
+                self._u_h_flat[self._last_h[rows]] += (
+                    self._k_h[rows, None] * self._hat_flat[last[:, :n_active]]
+                )
+            self._hat_flat[last] = 0.0
+            fold &= ~clear
+            self._k[clear], self._k_h[clear], self._scale[clear] = 0.0, 0.0, 1.0
+            if not fold.any():
+                return
         block_k = [0] + [1] * (self._u.shape[1] - 1)  # k_w for w's block, k_theta for theta's
         if 3 * np.count_nonzero(fold) > len(fold):
             k = np.where(fold[:, None], self._k, 0.0)[:, block_k]
@@ -194,6 +213,8 @@ class SparseOffPolicyActorCritic:
         self._hat_flat[now] += added
         if self.gtd:
             self._u_h_flat[index_h[:, :n_active]] -= self._k_h[:, None] * added[:, :n_active]
+        # where c = 0, x_hat is now nonzero only on S_t's entries
+        self._sparse, self._last, self._last_h = c == 0.0, now, index_h[:, :n_active]
 
         # TD error with the critic before this step's update
         delta = reward + (coefficient * values).sum(axis=1)
