@@ -23,17 +23,17 @@
 # text and its code differ, the code is used and the discussion says so). "Learned" means what seed 004's
 # figures show: a run's 10-episode moving average reaches the env's gymnasium `reward_threshold` (CartPole 475,
 # Acrobot −100, LunarLander 200). At default scale CartPole and Acrobot are trained with shortened budgets;
-# LunarLander is trained at seed 004's own budgets and run count at every scale but smoke (REINFORCE 30,000
-# episodes, actor-critic 5,000, PPO 2.048M steps; 5 runs each), so its runs are shared by the default and paper
-# builds.
+# on LunarLander actor-critic and PPO train at seed 004's own budgets (5,000 episodes; 2.048M steps), and
+# REINFORCE (30,000 episodes a run; its cost is projected below) only at paper scale.
 
 # %% tags=["parameters"]
 from pglab.analysis.classic_control_004 import SEED_004_BUDGETS, Budget
 from pglab.experiment import scaled
 
 RUNS = scaled(smoke=1, default=10, paper=10)  # runs per algorithm and env (seed 004: 5; its Fig. 2 uses 10)
-# LunarLander runs per algorithm: seed 004's own 5 (Figs. 9, 12); its three arms are this notebook's most
-# expensive runs (about 3 core-hours in all on this machine; the README's build times).
+# LunarLander runs per algorithm: seed 004's own 5 (Figs. 9, 12). 10 would cost ~4,000 core-s of actor-critic
+# alone (measured ~4,400 run-steps per CPU second in its batched engine x ~1.8M steps a run), over this build's
+# budget of ~1,200 core-s for it.
 LUNAR_RUNS = scaled(smoke=1, default=5, paper=5)
 BUDGETS = scaled(
     smoke={
@@ -44,18 +44,20 @@ BUDGETS = scaled(
     default={
         "CartPole": Budget(600, 500, 100_000),
         "Acrobot": Budget(1_000, 250, 100_000),
-        "LunarLander": SEED_004_BUDGETS["LunarLander"],
+        "LunarLander": Budget(None, 5_000, 2_048_000),  # REINFORCE (30,000 episodes) only at paper scale
     },
     paper=SEED_004_BUDGETS,  # REINFORCE 3,000 / 3,000 / 30,000 episodes, AC 700 / 250 / 5,000, PPO 100k / 100k / 2.048M
 )  # per env: Budget(REINFORCE episodes, actor-critic episodes, PPO env steps)
+PROBE_EPISODES = scaled(smoke=2, default=50, paper=50)  # REINFORCE LunarLander probe: its cost per step
 WINDOW = scaled(
     smoke=2, default=10, paper=10
 )  # moving average of the learning curves (seed 004: 10 episodes)
-TEST_EPISODES = scaled(smoke=2, default=100, paper=100)  # deterministic (argmax) test episodes per run
+TEST_EPISODES = scaled(smoke=2, default=20, paper=100)  # deterministic (argmax) test episodes per run
 WORKERS = scaled(smoke=1, default=None, paper=None)  # training processes (None: PGLAB_WORKERS or all cores)
 
 # %%
 import time
+from dataclasses import replace
 from functools import partial
 
 import pandas as pd
@@ -67,8 +69,10 @@ from pglab.analysis.classic_control_004 import (
     PPO,
     REINFORCE,
     deviation_from_mean_curve,
+    projected_train_seconds,
     reward_threshold,
     seed_004_arms,
+    seed_004_configs,
     sweep_configs,
     with_env_and_algorithm,
 )
@@ -153,19 +157,25 @@ CLAIM_SPECS += [
               figure="episodes_to_solved_lunarlander"),
     ClaimSpec("reinforce_lunar_learns", "seed 004 Sec. 3.5, Figs. 5–6", "REINFORCE with a baseline learns to land "
               "within 30,000 episodes", "LunarLander solved", (Comparison(Threshold(0.5, "most runs (seed 004 "
-              "Fig. 6)"), arm("LunarLander", REINFORCE)),)),
+              "Fig. 6)"), arm("LunarLander", REINFORCE)),), min_scale="paper"),
 ]  # fmt: skip
+
+# %% [markdown]
+# Two claims span LunarLander's arms as trained at this scale: REINFORCE on LunarLander (30,000 episodes a run)
+# is trained only at paper scale, so below it the variance claim compares PPO with actor-critic only and
+# "all learn all" leaves out REINFORCE on LunarLander (its own claim, `reinforce_lunar_learns`, is then "not
+# checked").
 
 # %%
 lunar = partial(arm, "LunarLander")
 most = Threshold(0.5, "most runs (seed 004 Sec. 6; issue #13: its PPO solved Acrobot in 3 of 5 runs)")
 CLAIM_SPECS += [
     ClaimSpec("ppo_lunar_lower_variance", "seed 004 Sec. 5.4, Fig. 12", "PPO's LunarLander rewards vary less "
-              "across runs than the other algorithms'", "deviation",
+              "across runs than the other algorithms' (REINFORCE's part at paper scale only)", "deviation",
               tuple(Comparison(LESS, lunar(PPO), lunar(other)) for env, other in ARMS
                     if env == "LunarLander" and other != PPO), figure="learning_curves_lunarlander"),
     ClaimSpec("all_learn_all_envs", "seed 004 Sec. 6", "all algorithms learn all environments: most runs of "
-              "every (env, algorithm) solve it", "solved",
+              "every (env, algorithm) solve it (REINFORCE on LunarLander at paper scale only)", "solved",
               tuple(Comparison(most, arm(env, algorithm)) for env, algorithm in ARMS)),
 ]  # fmt: skip
 claims_table(CLAIM_SPECS)
@@ -277,6 +287,41 @@ summary.to_csv(out / "summary.csv")
 summary
 
 # %% [markdown]
+# ## REINFORCE on LunarLander: its projected cost
+# Below paper scale REINFORCE is not trained on LunarLander: seed 004's 30,000 episodes a run make it this
+# notebook's most expensive arm even in pglab's batched engine for Discrete actions
+# (`pglab.algos.reinforce.discrete`: the runs act in lockstep, one gymnasium LunarLander each; Box2D's step and
+# each episode's update are not batched away, so it is about twice a run trained alone). Its cost is projected
+# from a probe at seed 004's settings: `LUNAR_RUNS` runs of `PROBE_EPISODES` episodes in one batch (seeds 10,000
+# on, outside the evaluation seeds). Their wall-clock per run-step, times `LUNAR_RUNS` × 30,000 episodes × the
+# mean episode length of this build's LunarLander actor-critic runs (a proxy: REINFORCE's own lengths are not known
+# before it runs; the TimeLimit caps them at 1,000 steps), spread over 2 cores. Where the runs were trained (paper
+# scale), their measured cost is printed beside the projection.
+
+# %%
+lunar_budget = SEED_004_BUDGETS["LunarLander"]
+probe_config = replace(seed_004_configs("LunarLander", lunar_budget, 1)[REINFORCE], episodes=PROBE_EPISODES)
+probe_seeds = range(10_000, 10_000 + LUNAR_RUNS)
+probe = run_sweep({"LunarLander | REINFORCE probe": probe_config}, probe_seeds, workers=1, progress=False)
+nb.record_runs("REINFORCE LunarLander probe", probe)
+steps_per_episode = float(episodes.loc[episodes["variant"] == lunar(ACTOR_CRITIC), "length"].mean())
+run_s = projected_train_seconds(probe.episodes, lunar_budget.reinforce_episodes, steps_per_episode)
+ms_per_step = 1e3 * probe.episodes["wall_s"].max() / probe.episodes["length"].sum()
+trained = scalars[scalars["variant"] == lunar(REINFORCE)]
+measured = (
+    f" Measured here: {len(trained)} runs, mean episode length"
+    f" {episodes.loc[episodes['variant'] == lunar(REINFORCE), 'length'].mean():.0f} steps, the longest batch"
+    f" trained in {trained['train_wall_s'].max() / 3600:.1f} h."
+    if len(trained)
+    else ""
+)
+markdown(
+    f"""REINFORCE on LunarLander: {ms_per_step:.3f} ms per run-step (probe: {LUNAR_RUNS} runs × {PROBE_EPISODES}
+episodes in one batch) × {lunar_budget.reinforce_episodes:,} episodes × {steps_per_episode:.0f} steps ≈
+**{run_s / 3600:.1f} h per run**, {LUNAR_RUNS * run_s / 7200:.1f} h for {LUNAR_RUNS} runs on 2 cores.{measured}"""
+)
+
+# %% [markdown]
 # ## Claims
 # Every statement of seed 004 decided by its rule declared above.
 
@@ -287,7 +332,8 @@ quantities = {
     "solved": per_run["reached"].astype(float),
     "deviation": deviation,
 }
-quantities["LunarLander solved"] = quantities["solved"]
+# REINFORCE on LunarLander is trained only at paper scale; below it its claim is "not checked"
+quantities["LunarLander solved"] = quantities["solved"] if ("LunarLander", REINFORCE) in ARMS else None
 claims = nb.claims
 record(claims, CLAIM_SPECS, quantities)
 nb.finish()
@@ -298,7 +344,8 @@ claims
 # The claims table gives the measured values at the scale the report was built at. At default scale the budgets
 # are shorter than seed 004's (REINFORCE 600 CartPole / 1,000 Acrobot episodes instead of 3,000; actor-critic
 # 500 instead of 700 CartPole episodes, Acrobot's 250 as in seed 004; PPO's 100k steps as in seed 004). On
-# LunarLander all three train at seed 004's budgets and run count (5 runs each). The summary's `ms_per_env_step` is each algorithm's measured
+# LunarLander actor-critic and PPO train at seed 004's budgets and run count (5 runs each), REINFORCE only at
+# paper scale (its projected cost is above). The summary's `ms_per_env_step` is each algorithm's measured
 # training cost per env step (actor-critic, with two optimiser steps per env step, is the most expensive per
 # step; its batched engine steps LunarLander through one gymnasium env per run, and a batched run's wall-clock
 # is its batch's). A claim about "fewer episodes" is only checked where every algorithm's budget is long enough

@@ -85,3 +85,18 @@ def test_a_budget_of_none_leaves_reinforce_out():
     ]
     assert budgets["LunarLander"].describe() == "AC 2, PPO 300 steps"
     assert budgets["CartPole"].describe() == "REINFORCE 1 episodes, AC 1, PPO 100 steps"
+
+
+def test_projected_time_scales_the_probe_cost_per_step():
+    from pglab.analysis.classic_control_004 import projected_train_seconds
+
+    # 3 episodes, 10 + 20 + 30 = 60 steps in 1.2 s: 0.02 s per step; 1,000 episodes of 50 steps = 50,000 steps
+    probe = pd.DataFrame({"length": [10, 20, 30], "wall_s": [0.2, 0.6, 1.2]})
+    assert projected_train_seconds(probe, episodes=1_000, steps_per_episode=50.0) == pytest.approx(1_000.0)
+    # a batch of two runs trained together: 60 + 40 run-steps in the batch's 1.2 s, 0.012 s per run-step
+    batch = pd.concat([probe, pd.DataFrame({"length": [15, 25], "wall_s": [0.5, 1.1]})])
+    assert projected_train_seconds(batch, episodes=1_000, steps_per_episode=50.0) == pytest.approx(600.0)
+    with pytest.raises(ValueError, match="steps_per_episode > 0, got 1000, 0.0"):
+        projected_train_seconds(probe, episodes=1_000, steps_per_episode=0.0)
+    with pytest.raises(ValueError, match="no episodes"):
+        projected_train_seconds(probe.iloc[:0], episodes=1, steps_per_episode=1.0)

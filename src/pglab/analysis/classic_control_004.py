@@ -34,7 +34,7 @@ ENVIRONMENTS = {"CartPole": "CartPole-v1", "Acrobot": "Acrobot-v1", "LunarLander
 class Budget:
     """Training budget of one environment: episodes for REINFORCE and actor-critic, env steps for PPO.
 
-    ``reinforce_episodes=None`` leaves REINFORCE out (e.g. its 30,000 LunarLander episodes on a small machine).
+    ``reinforce_episodes=None`` leaves REINFORCE out at this scale (LunarLander below paper scale: ~1 h a run).
     """
 
     reinforce_episodes: int | None
@@ -166,3 +166,22 @@ def deviation_from_mean_curve(episodes: pd.DataFrame, window: int = 10) -> pd.Se
         for seed, value in deviation.items():
             values[(variant, seed)] = float(value)
     return pd.Series(values).rename_axis(["variant", "seed"])
+
+
+def projected_train_seconds(probe: pd.DataFrame, episodes: int, steps_per_episode: float) -> float:
+    """Training seconds of an ``episodes``-episode run at the per-step cost of a shorter ``probe``.
+
+    ``probe`` is the episodes table (``length``, ``wall_s``: cumulative training wall-clock) of one run, or of
+    runs trained together in one batch (their ``wall_s`` is the batch's); the cost per run-step is the final
+    wall-clock over all their steps, and a run of ``episodes`` episodes of ``steps_per_episode`` steps each
+    costs that many steps at that rate.
+    """
+    if probe.empty:
+        raise ValueError("projected_train_seconds: the probe run has no episodes")
+    if episodes < 1 or not steps_per_episode > 0:
+        raise ValueError(
+            f"projected_train_seconds: episodes must be >= 1 and steps_per_episode > 0, got {episodes!r}, "
+            f"{steps_per_episode!r}"
+        )
+    seconds_per_step = float(probe["wall_s"].max()) / float(probe["length"].sum())
+    return seconds_per_step * episodes * steps_per_episode
