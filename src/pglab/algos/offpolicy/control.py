@@ -22,10 +22,16 @@ This module supplies behaviour data, features and the evaluation protocol:
   random stream, seeded by ``(eval_seed(seed), behaviour episode)`` (:func:`pglab.seeding.eval_seed`), so
   it does not depend on how often one evaluates. Results go to ``RunResult.tables["eval"]``.
 
-Runs are trained in lockstep (``run_many``). Run ``seed`` draws its behaviour actions and start states from
-two streams spawned from ``SeedSequence(seed)``, a block of steps at a time, so ``run_many(seeds)`` equals
-``[run(s) for s in seeds]``. Runs whose parameters stop being finite get NaN evaluations and
-``scalars["diverged"] = 1``.
+Runs are trained in lockstep: ``run_many(seeds)`` trains the seeds of one config as one batch, and ``run_group``
+(:func:`run_batched`, what :func:`pglab.sweep.run_sweep` calls with all the (config, seed) pairs of a task) batches
+many configs: those with equal :func:`batch_key`, which differ at most in their step sizes alpha, beta and alpha_h
+(:data:`PER_RUN_FIELDS`), share one batch, each run with its own step sizes, so a whole step-size grid trains as
+one batch; configs that differ in any other field (algorithm, lam, critic, episodes, ...) are trained one batch
+after another. Run ``seed`` draws its behaviour actions and start states from two streams spawned from
+``SeedSequence(seed)``, a block of steps at a time, and the learner's arithmetic is row by row, so a run's numbers
+do not depend on its batch: ``run_group(pairs)`` equals ``[c.run(s) for c, s in pairs]`` number for number.
+Runs whose parameters stop being finite get NaN evaluations and ``scalars["diverged"] = 1``; the other runs of
+their batch go on as if alone.
 """
 
 from __future__ import annotations
@@ -33,8 +39,8 @@ from __future__ import annotations
 import math
 import time
 import warnings
-from collections.abc import Callable
-from dataclasses import dataclass
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, fields
 from typing import ClassVar
 
 import numpy as np
@@ -53,6 +59,8 @@ from pglab.validation import check_choice, check_int, check_real, check_seeds
 ALGORITHMS = ("offpac", "gac")
 BLOCK_STEPS = 1_000
 """Behaviour steps simulated (and tile-coded) at once before the learner walks through them."""
+PER_RUN_FIELDS = ("alpha", "beta", "alpha_h")
+"""Config fields that may differ between the runs of one lockstep batch: each run takes its own step sizes."""
 
 
 # --------------------------------------------------------------------------------------------------
@@ -275,11 +283,33 @@ class _OffPolicyControlConfig:
         raise NotImplementedError
 
     # --- shared ---------------------------------------------------------------------------------
-    def make_learner(self, n_runs: int, features: TileFeatureMap) -> LinearOffPolicyActorCritic:
-        """The dense reference learner, step sizes divided by the number of active features (reference §6
-        pitfall 12). :meth:`train` runs its fast equal, ``SparseOffPolicyActorCritic(make_learner(...))``."""
+    def scaled_step_sizes(self, features: TileFeatureMap) -> tuple[float, float, float]:
+        """(alpha, beta, alpha_h) divided by the number of active features (reference §6 pitfall 12)."""
         scale = 1.0 / features.n_active
         alpha_h = self.alpha / 100 if self.alpha_h is None else self.alpha_h
+        return self.alpha * scale, self.beta * scale, alpha_h * scale
+
+    def make_learner(
+        self,
+        n_runs: int,
+        features: TileFeatureMap,
+        runs: Sequence[_OffPolicyControlConfig] | None = None,
+    ) -> LinearOffPolicyActorCritic:
+        """The dense reference learner of ``n_runs`` runs, step sizes divided by the number of active features
+        (:meth:`scaled_step_sizes`). With ``runs`` (one config per run, each of this config's :func:`batch_key`),
+        run r takes the step sizes of ``runs[r]``, as arrays shaped to broadcast over a run's rows: alpha and
+        alpha_h (R, 1), beta (R, 1, 1). :meth:`train` runs its fast equal,
+        ``SparseOffPolicyActorCritic(make_learner(...))``."""
+        if runs is None:
+            alpha, beta, alpha_h = self.scaled_step_sizes(features)
+        else:
+            if len(runs) != n_runs or any(batch_key(c) != batch_key(self) for c in runs):
+                raise ValueError(
+                    f"{type(self).__name__}.make_learner: runs must hold n_runs={n_runs} configs that differ from "
+                    f"this one at most in {PER_RUN_FIELDS}, got {len(runs)} configs"
+                )
+            alpha, beta, alpha_h = np.array([c.scaled_step_sizes(features) for c in runs]).T
+            alpha, beta, alpha_h = alpha[:, None], beta[:, None, None], alpha_h[:, None]
         return LinearOffPolicyActorCritic(
             self.make_policy(features.n_features),
             n_runs,
@@ -287,10 +317,10 @@ class _OffPolicyControlConfig:
             gamma=self.gamma,
             lam_critic=self.lam,
             lam_actor=self.lam,
-            alpha=self.alpha * scale,
-            beta=self.beta * scale,
+            alpha=alpha,
+            beta=beta,
             critic=self.critic,
-            alpha_h=alpha_h * scale,
+            alpha_h=alpha_h,
             emphatic=self.algorithm == "gac",
             interest="excursion",
         )
@@ -299,13 +329,28 @@ class _OffPolicyControlConfig:
         """Train one run per seed, all in lockstep; equal to ``[self.run(s) for s in seeds]``."""
         return self.train(seeds, progress).results
 
+    @staticmethod
+    def run_group(
+        pairs: list[tuple[_OffPolicyControlConfig, int]], progress: bool = False
+    ) -> list[RunResult]:
+        """Train many ``(config, seed)`` pairs, a lockstep batch per :func:`batch_key` (see :func:`run_batched`)."""
+        return run_batched(pairs, progress=progress)
+
     def train(self, seeds: list[int], progress: bool = False) -> Trained:
         """:meth:`run_many`, also returning every run's parameters at the end of its budget (e.g. to draw the
         learned critic or policy over the state space)."""
         seeds = check_seeds(seeds)
+        return self.train_batch([self] * len(seeds), seeds, progress)
+
+    def train_batch(
+        self, configs: Sequence[_OffPolicyControlConfig], seeds: list[int], progress: bool = False
+    ) -> Trained:
+        """Train run r with ``configs[r]``'s step sizes and ``seeds[r]``, all in lockstep; every config must have
+        this config's :func:`batch_key` (this config supplies everything but the step sizes)."""
+        seeds = check_seeds(seeds)
         n_runs = len(seeds)
         features = self.features()
-        learner = SparseOffPolicyActorCritic(self.make_learner(n_runs, features))
+        learner = SparseOffPolicyActorCritic(self.make_learner(n_runs, features, configs))
         env = self.make_env(n_runs, self.behaviour_cap)
         streams = [np.random.SeedSequence(seed).spawn(2) for seed in seeds]
         start_rngs = [np.random.default_rng(s[0]) for s in streams]
@@ -394,6 +439,35 @@ class _OffPolicyControlConfig:
     def run(self, seed: int, progress: bool = False) -> RunResult:
         """Train one run from scratch."""
         return self.run_many([seed], progress)[0]
+
+
+def batch_key(config: _OffPolicyControlConfig) -> tuple:
+    """Configs with equal keys share one lockstep batch: the same class and every field but :data:`PER_RUN_FIELDS`."""
+    return (type(config), *(getattr(config, f.name) for f in fields(config) if f.name not in PER_RUN_FIELDS))
+
+
+def run_batched(pairs: list[tuple[_OffPolicyControlConfig, int]], progress: bool = False) -> list[RunResult]:
+    """Train every ``(config, seed)`` pair and return the results in the order of ``pairs``: the pairs are grouped
+    by :func:`batch_key` and each group is trained as one lockstep batch (:meth:`~_OffPolicyControlConfig.
+    train_batch`), one group after another. Each result equals ``config.run(seed)`` number for number."""
+    pairs = list(pairs)
+    for config, _ in pairs:
+        if not isinstance(config, _OffPolicyControlConfig):
+            raise TypeError(
+                "run_batched takes (MountainCarOffPolicyConfig or PendulumOffPolicyConfig, seed) pairs, got a "
+                f"{type(config).__name__}"
+            )
+    seeds = check_seeds([seed for _, seed in pairs])
+    groups: dict[tuple, list[int]] = {}
+    for i, (config, _) in enumerate(pairs):
+        groups.setdefault(batch_key(config), []).append(i)
+    results: list[RunResult | None] = [None] * len(pairs)
+    for indices in groups.values():
+        configs = [pairs[i][0] for i in indices]
+        trained = configs[0].train_batch(configs, [seeds[i] for i in indices], progress)
+        for i, result in zip(indices, trained.results, strict=True):
+            results[i] = result
+    return results
 
 
 @dataclass(frozen=True)

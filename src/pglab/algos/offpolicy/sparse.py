@@ -1,7 +1,8 @@
 """The fast path of :class:`~pglab.algos.offpolicy.tabular.LinearOffPolicyActorCritic` for binary features with
 exactly ``n_active`` ones per state (tile coding plus a bias unit), used by :mod:`pglab.algos.offpolicy.control`.
 
-Same equations (tabular.py's module docstring), same parameters and traces, float64. The learner is told the
+Same equations (tabular.py's module docstring), same parameters and traces, float64. The step sizes (alpha,
+beta, alpha_h) may differ from run to run, so one batch can train a step-size grid. The learner is told the
 indices of the active features instead of a dense phi, and every per-step operation touches only those:
 
 - logits / mu, sigma, pi(a|s) and w . (gamma phi' - phi) are gathers of the active entries of theta and w; the
@@ -41,14 +42,29 @@ foldings. The schedule counts updates, the same for every run, so whether a run 
 other runs of the batch (``run_many(seeds)`` equals ``[run(s) for s in seeds]`` number for number)."""
 
 
+def _step_size_per_run(name: str, value, n_runs: int) -> np.ndarray:
+    """A step size of the reference learner, a scalar or one per run (shape (R,) or (R, 1, ...), as the dense
+    update broadcasts it over a run's rows), as an array (R,)."""
+    values = np.asarray(value, dtype=np.float64)
+    if values.ndim == 0:
+        return np.full(n_runs, float(values))
+    if values.shape[0] != n_runs or values.size != n_runs:
+        raise ValueError(
+            f"SparseOffPolicyActorCritic: {name} must be a scalar or one value per run (shape ({n_runs},) or "
+            f"({n_runs}, 1, ...)), got shape {values.shape}"
+        )
+    return values.reshape(n_runs).copy()
+
+
 def _per_run(values: np.ndarray, like: np.ndarray) -> np.ndarray:
     """Per-run values (rows,) shaped to broadcast against rows of ``like`` (rows, ...)."""
     return values.reshape(-1, *([1] * (like.ndim - 1)))
 
 
 class SparseOffPolicyActorCritic:
-    """R runs of :class:`LinearOffPolicyActorCritic` (same hyperparameters, same state) updated from the indices
-    of binary features. ``w``, ``h``, ``theta``, ``e``, ``psi`` are properties computed from the scaled
+    """R runs of :class:`LinearOffPolicyActorCritic` updated from the indices of binary features. The step sizes
+    ``alpha``, ``beta``, ``alpha_h`` are per run, arrays (R,) (the reference's scalars or per-run arrays); every
+    other hyperparameter is shared. ``w``, ``h``, ``theta``, ``e``, ``psi`` are properties computed from the scaled
     representation (fresh arrays: writing into them changes nothing); ``F`` and ``rho_prev`` are stored as such."""
 
     def __init__(self, reference: LinearOffPolicyActorCritic) -> None:
@@ -58,8 +74,13 @@ class SparseOffPolicyActorCritic:
                 "SparseOffPolicyActorCritic: lam_actor must equal lam_critic (one trace scale), got "
                 f"lam_actor={reference.lam_actor}, lam_critic={reference.lam_critic}"
             )
-        for name in ("policy", "gamma", "lam_critic", "alpha", "beta", "alpha_h"):
+        for name in ("policy", "gamma", "lam_critic"):
             setattr(self, name, getattr(reference, name))
+        n_runs = reference.w.shape[0]
+        self.alpha, self.beta, self.alpha_h = (
+            _step_size_per_run(name, getattr(reference, name), n_runs)
+            for name in ("alpha", "beta", "alpha_h")
+        )
         self.gtd, self.emphatic, self.start_interest = (
             reference.gtd,
             reference.emphatic,
@@ -73,7 +94,7 @@ class SparseOffPolicyActorCritic:
         self._u_h, self._k_h = reference.h.copy(), np.zeros(n_runs)
         self._scale = np.ones(n_runs)
         self._fold_buffer = np.empty_like(self._u)
-        self._step_sizes = np.array([self.alpha, self.beta])
+        self._step_sizes = np.stack([self.alpha, self.beta], axis=1)  # (R, 2): the steps of k_w, k_theta
         self._u_flat, self._hat_flat, self._u_h_flat = (
             self._u.reshape(-1),
             self._hat.reshape(-1),
