@@ -16,7 +16,13 @@ Simulating and tile-coding a block (common to both) is timed once and added to e
 100 behaviour episodes). CPU seconds of this process, the variants interleaved; the median of the repeats.
 On a loaded machine only the ratios mean something.
 
-    .venv/bin/python benchmarks/offpolicy_control_throughput.py [--blocks 2] [--repeats 3] [--warmup 20] [--task pendulum] [--runs 1 15]
+Then (Mountain Car only; ``--grid-episodes 0`` skips it) the GAC(0.9) step-size grid of gac_offpolicy_000 (5
+alphas x 5 betas, F5b) with 2 seeds, trained end to end (behaviour, learning, two evaluations of one 200-step
+episode per run) from theta = 0 for ``--grid-episodes`` behaviour episodes: (c) as one lockstep batch of 50 runs
+(``run_batched``, what ``run_sweep`` does with a group), against (d) config by config (``run_many`` of the 2
+seeds, what the trainer did before per-run step sizes). Its rate counts each run's own behaviour steps.
+
+    .venv/bin/python benchmarks/offpolicy_control_throughput.py [--blocks 2] [--repeats 3] [--warmup 20] [--task pendulum] [--runs 1 15] [--grid-episodes 2]
 
 The last line reads ``ratio: fast/dense=<b/a>`` for R = 15.
 """
@@ -28,12 +34,17 @@ import copy
 import os
 import statistics
 import time
+import warnings
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import numpy as np  # noqa: E402
 
-from pglab.algos.offpolicy.control import MountainCarOffPolicyConfig, PendulumOffPolicyConfig  # noqa: E402
+from pglab.algos.offpolicy.control import (  # noqa: E402
+    MountainCarOffPolicyConfig,
+    PendulumOffPolicyConfig,
+    run_batched,
+)
 from pglab.algos.offpolicy.sparse import SparseOffPolicyActorCritic  # noqa: E402
 
 #: The default configurations (GAC(0.9) on Mountain Car, GAC(0.5) on Pendulum), by ``--task``.
@@ -104,6 +115,32 @@ def fast_learning(blocks: list[dict], start: SparseOffPolicyActorCritic) -> floa
     return time.process_time() - cpu
 
 
+def grid_learning(episodes: int, batched: bool) -> tuple[float, int]:
+    """(c) or (d): CPU seconds of training the 25-cell x 2-seed grid, and the run-steps it trained."""
+    grid = [
+        MountainCarOffPolicyConfig(
+            alpha=10 ** (a / 2),
+            beta=10 ** (b / 2),
+            episodes=episodes,
+            eval_every=episodes,
+            eval_max_steps=200,
+            eval_episodes=1,
+        )
+        for a in range(-6, -1)  # 0.001 ... 0.1 (MC_ALPHAS)
+        for b in range(-8, -3)  # 0.0001 ... 0.01 (MC_BETAS)
+    ]
+    seeds = [10_000, 10_001]
+    cpu = time.process_time()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # a grid's largest steps may diverge
+        if batched:
+            results = run_batched([(config, seed) for config in grid for seed in seeds])
+        else:
+            results = [result for config in grid for result in config.run_many(seeds)]
+    cpu = time.process_time() - cpu
+    return cpu, sum(int(r.episodes["length"].sum()) for r in results)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument(
@@ -114,6 +151,9 @@ def main() -> None:
     parser.add_argument("--task", choices=sorted(CONFIGS), default="mountain_car")
     parser.add_argument(
         "--runs", type=int, nargs="+", default=[1, 15], help="runs in lockstep (R) to measure"
+    )
+    parser.add_argument(
+        "--grid-episodes", type=int, default=2, help="behaviour episodes per grid run (0: no grid)"
     )
     args = parser.parse_args()
     config = CONFIGS[args.task]
@@ -140,6 +180,27 @@ def main() -> None:
         print(
             f"R={n_runs:2d}: dense {dense_rate:,.0f} run-steps/CPU s ({1e6 / dense_rate:.1f} us per run-step),"
             f" fast {fast_rate:,.0f} ({1e6 / fast_rate:.1f} us); median ratio {ratios[n_runs]:.2f}",
+            flush=True,
+        )
+    if args.task == "mountain_car" and args.grid_episodes > 0:
+        grid_ratios, rates = [], {"batch": [], "per_config": []}
+        for _ in range(args.repeats):
+            (batch, steps), (per_config, steps_per_config) = (
+                grid_learning(args.grid_episodes, batched) for batched in (True, False)
+            )
+            assert steps == steps_per_config  # the same runs
+            rates["batch"].append(steps / batch)
+            rates["per_config"].append(steps / per_config)
+            grid_ratios.append(per_config / batch)
+            print(
+                f"grid 25 x 2: one batch {batch:.2f} s, per-config run_many {per_config:.2f} s for {steps} run-steps",
+                flush=True,
+            )
+        batch_rate, per_config_rate = (statistics.median(rates[k]) for k in ("batch", "per_config"))
+        print(
+            f"grid 25 x 2, {args.grid_episodes} episodes: one batch {batch_rate:,.0f} run-steps/CPU s"
+            f" ({1e6 / batch_rate:.1f} us per run-step), per-config run_many {per_config_rate:,.0f}"
+            f" ({1e6 / per_config_rate:.1f} us); median ratio batch/per-config={statistics.median(grid_ratios):.2f}",
             flush=True,
         )
     if 15 in ratios:

@@ -39,7 +39,8 @@ SCALE_BOUND = 64.0
 FOLD_EVERY, FOLD_SCALE = 16, 8.0
 """Every FOLD_EVERY updates, every run whose scale is outside [1 / FOLD_SCALE, FOLD_SCALE] is folded: fewer, larger
 foldings. The schedule counts updates, the same for every run, so whether a run is folded never depends on the
-other runs of the batch (``run_many(seeds)`` equals ``[run(s) for s in seeds]`` number for number)."""
+other runs of the batch (a run trained in a batch, whatever the others' seeds and step sizes, equals the run trained
+alone, number for number)."""
 
 
 def _step_size_per_run(name: str, value, n_runs: int) -> np.ndarray:
