@@ -150,7 +150,8 @@ def pendulum_features(num_tilings: int, tiles: int) -> TileFeatureMap:
 
 @dataclass
 class Trained:
-    """What :meth:`MountainCarOffPolicyConfig.train` (and Pendulum's) returns; arrays have one row per run."""
+    """What :meth:`MountainCarOffPolicyConfig.train` and ``train_batch`` (and Pendulum's) return; arrays have one
+    row per run."""
 
     results: list[RunResult]
     w: np.ndarray
@@ -448,8 +449,8 @@ def batch_key(config: _OffPolicyControlConfig) -> tuple:
 
 def run_batched(pairs: list[tuple[_OffPolicyControlConfig, int]], progress: bool = False) -> list[RunResult]:
     """Train every ``(config, seed)`` pair and return the results in the order of ``pairs``: the pairs are grouped
-    by :func:`batch_key` and each group is trained as one lockstep batch (:meth:`~_OffPolicyControlConfig.
-    train_batch`), one group after another. Each result equals ``config.run(seed)`` number for number."""
+    by :func:`batch_key` and each group is trained as one lockstep batch (``train_batch``), one group after
+    another. Each result equals ``config.run(seed)`` number for number."""
     pairs = list(pairs)
     for config, _ in pairs:
         if not isinstance(config, _OffPolicyControlConfig):
