@@ -18,6 +18,8 @@ from pglab.algos.offpolicy.control import (
     run_batched,
 )
 from pglab.algos.offpolicy.sparse import SparseOffPolicyActorCritic
+from pglab.store import ResultStore
+from pglab.sweep import run_sweep
 
 TINY_MC = dict(episodes=2, eval_every=2, behaviour_cap=400, eval_max_steps=20, eval_episodes=1)
 TINY_PENDULUM = dict(episodes=4, eval_every=2, episode_steps=100, eval_episodes=1)
@@ -56,10 +58,15 @@ def test_per_run_step_sizes_equal_the_dense_reference(base, step_sizes):
 
 def _assert_same_run(alone, together, where: str) -> None:
     """Every number of two RunResults but the wall-clock ones (NaN equal to NaN)."""
-    pd.testing.assert_frame_equal(alone.tables["eval"], together.tables["eval"], obj=f"eval of {where}")
+    pd.testing.assert_frame_equal(
+        alone.tables["eval"], together.tables["eval"], obj=f"eval of {where}", check_exact=True
+    )
     drop = {"columns": "wall_s"}
     pd.testing.assert_frame_equal(
-        alone.episodes.drop(**drop), together.episodes.drop(**drop), obj=f"episodes of {where}"
+        alone.episodes.drop(**drop),
+        together.episodes.drop(**drop),
+        obj=f"episodes of {where}",
+        check_exact=True,
     )
     scalars = {k: v for k, v in alone.scalars.items() if k != "train_wall_s"}
     assert scalars == pytest.approx({k: together.scalars[k] for k in scalars}, rel=0, abs=0, nan_ok=True), (
@@ -160,3 +167,36 @@ def test_batch_key_and_bad_groups():
     reference.alpha = np.ones((2, 1))
     with pytest.raises(ValueError, match=r"alpha must be a scalar or one value per run \(shape \(3,\)"):
         SparseOffPolicyActorCritic(reference)
+
+
+def test_a_sweep_trains_a_step_size_grid_as_one_batch(tmp_path, monkeypatch):
+    """run_sweep hands a class's runs to run_group: a 2 x 2 grid with 2 seeds is one batch of 8 runs, stored as
+    trained by run_group, each run equal to its run alone."""
+    base = MountainCarOffPolicyConfig(algorithm="gac", lam=0.9, **TINY_MC)
+    grid = {
+        f"{a}, {b}": dataclasses.replace(base, alpha=a, beta=b) for a in (0.01, 0.1) for b in (0.001, 0.1)
+    }
+    batches = []
+    train_batch = MountainCarOffPolicyConfig.train_batch
+
+    def recording(self, configs, seeds, progress=False):
+        batches.append(len(configs))
+        return train_batch(self, configs, seeds, progress)
+
+    monkeypatch.setattr(MountainCarOffPolicyConfig, "train_batch", recording)
+    sweep = run_sweep(grid, [0, 1], store=ResultStore(tmp_path / "store"), workers=1, progress=False)
+    assert batches == [8]
+    assert {r["trainer"] for r in sweep.records()} == {"run_group"}
+    monkeypatch.undo()
+    eval_table, scalars = sweep.table("eval"), sweep.scalars
+    for label, config in grid.items():
+        for seed in (0, 1):
+            alone = config.run(seed)
+            rows = eval_table[(eval_table["variant"] == label) & (eval_table["seed"] == seed)]
+            expected = alone.tables["eval"]
+            pd.testing.assert_frame_equal(
+                expected, rows[expected.columns].reset_index(drop=True), check_dtype=False, check_exact=True
+            )
+            stored = scalars[(scalars["variant"] == label) & (scalars["seed"] == seed)].iloc[0]
+            for name in ("final_max_abs_w", "final_max_abs_theta"):  # the parameters at the end
+                assert stored[name] == alone.scalars[name], (label, seed, name)
