@@ -56,15 +56,18 @@ TEST_EPISODES = scaled(smoke=2, default=20, paper=100)  # deterministic (argmax)
 WORKERS = scaled(smoke=1, default=None, paper=None)  # training processes (None: PGLAB_WORKERS or all cores)
 
 # %%
+import math
 import time
 from dataclasses import replace
 from functools import partial
 
+import gymnasium as gym
 import pandas as pd
 
 from pglab.analysis.classic_control_004 import (
     ACTOR_CRITIC,
     ALGORITHMS,
+    ENVIRONMENTS,
     LABEL_SEPARATOR,
     PPO,
     REINFORCE,
@@ -295,8 +298,9 @@ summary
 # from a probe at seed 004's settings: `LUNAR_RUNS` runs of `PROBE_EPISODES` episodes in one batch (seeds 10,000
 # on, outside the evaluation seeds). Their wall-clock per run-step, times `LUNAR_RUNS` × 30,000 episodes × the
 # mean episode length of this build's LunarLander actor-critic runs (a proxy: REINFORCE's own lengths are not known
-# before it runs; the TimeLimit caps them at 1,000 steps), spread over 2 cores. Where the runs were trained (paper
-# scale), their measured cost is printed beside the projection.
+# before it runs), and at most the TimeLimit's 1,000 steps an episode. On 2 cores the sweep trains the runs in two
+# batches, so the larger batch (⌈LUNAR_RUNS / 2⌉ runs) sets the time. Where the runs were trained (paper scale),
+# their measured cost is printed beside the projection.
 
 # %%
 lunar_budget = SEED_004_BUDGETS["LunarLander"]
@@ -306,6 +310,9 @@ probe = run_sweep({"LunarLander | REINFORCE probe": probe_config}, probe_seeds, 
 nb.record_runs("REINFORCE LunarLander probe", probe)
 steps_per_episode = float(episodes.loc[episodes["variant"] == lunar(ACTOR_CRITIC), "length"].mean())
 run_s = projected_train_seconds(probe.episodes, lunar_budget.reinforce_episodes, steps_per_episode)
+cap = gym.spec(ENVIRONMENTS["LunarLander"]).max_episode_steps
+cap_s = projected_train_seconds(probe.episodes, lunar_budget.reinforce_episodes, cap)
+larger_batch = math.ceil(LUNAR_RUNS / 2)
 ms_per_step = 1e3 * probe.episodes["wall_s"].max() / probe.episodes["length"].sum()
 trained = scalars[scalars["variant"] == lunar(REINFORCE)]
 measured = (
@@ -318,7 +325,9 @@ measured = (
 markdown(
     f"""REINFORCE on LunarLander: {ms_per_step:.3f} ms per run-step (probe: {LUNAR_RUNS} runs × {PROBE_EPISODES}
 episodes in one batch) × {lunar_budget.reinforce_episodes:,} episodes × {steps_per_episode:.0f} steps ≈
-**{run_s / 3600:.1f} h per run**, {LUNAR_RUNS * run_s / 7200:.1f} h for {LUNAR_RUNS} runs on 2 cores.{measured}"""
+**{run_s / 3600:.1f} h per run** ({cap_s / 3600:.1f} h if every episode ran to the {cap:,}-step cap), so
+{larger_batch * run_s / 3600:.1f}–{larger_batch * cap_s / 3600:.1f} h for {LUNAR_RUNS} runs on 2 cores (a batch of
+{larger_batch} sets the time).{measured}"""
 )
 
 # %% [markdown]
