@@ -335,3 +335,20 @@ def test_show_piped_into_a_reader_that_leaves_early_ends_quietly(env, tmp_path):
     _, stderr = show.communicate(timeout=120)
     assert show.returncode == 141, stderr.decode()
     assert stderr.decode() == ""
+
+
+def test_archive_carries_a_run_to_a_fresh_store_and_rejects_a_bad_time(env, tmp_path):
+    log = tmp_path / "log"
+    assert pglab_cli("run", TOY, "--set", f"log={log}", "--seed", "4", env=env).returncode == 0
+    archived = pglab_cli("archive", "CountingConfig", "--since", "2000-01-01", env=env)
+    assert archived.returncode == 0, archived.stderr
+    assert "archived 1 run" in archived.stdout and f"git add {env['PGLAB_ARCHIVE']}" in archived.stdout
+    assert "archived 0 runs" in pglab_cli("archive", env=env).stdout
+
+    fresh = {**env, "PGLAB_RESULTS": str(tmp_path / "fresh")}  # a new clone: empty results, same archive
+    rerun = pglab_cli("run", TOY, "--set", f"log={log}", "--seed", "4", env=fresh)
+    assert rerun.returncode == 0 and "0 trained, 1 reused" in rerun.stdout, rerun.stderr
+    assert calls(log) == ["4"]
+    shown = pglab_cli("show", env=fresh).stdout
+    assert env["PGLAB_ARCHIVE"] in shown and "1 stored run in" in shown
+    assert_user_error(pglab_cli("archive", "--since", "yesterday", env=env), "'yesterday'", "ISO date")

@@ -9,7 +9,7 @@ import tempfile
 
 import pandas as pd
 import pytest
-from toy_configs import CountingConfig
+from toy_configs import CountingConfig, calls
 
 import pglab.store as store_module
 from pglab.store import ResultStore, StoreError, run_key
@@ -172,3 +172,60 @@ def test_rescue_falls_back_to_the_build_folder_and_says_when_nothing_worked(tmp_
     (tmp_path / "root" / "build").write_text("the build folder is a file too")
     with pytest.raises(StoreError, match="saving it elsewhere failed too .* so this run is lost"):
         store.put(config, 0, config.run(0), wall_s=0.0)
+
+
+def test_archived_run_is_reused_by_a_fresh_store_and_never_written_by_it(tmp_path):
+    """The committed archive is how a paper-scale run outlives its machine: a new, empty store finds the run
+    there, a sweep reuses it without training, and nothing the store writes lands in the archive."""
+    from pglab.sweep import run_sweep
+
+    log = tmp_path / "log"
+    config = CountingConfig(log=str(log))
+    trained = ResultStore(tmp_path / "old", archive=tmp_path / "archive")
+    trained.put(config, 0, config.run(0), wall_s=2.0, trainer="single")
+    trained.put(config, 1, config.run(1), wall_s=2.0, trainer="single")
+    assert {p.name for p in trained.archive_runs()} == {trained.path(config, s).name for s in (0, 1)}
+    assert trained.archive_runs() == []  # already archived: nothing copied twice
+
+    fresh = ResultStore(tmp_path / "new", archive=tmp_path / "archive")
+    back = fresh.get(config, 1)
+    pd.testing.assert_frame_equal(back.episodes, config.run(1).episodes, check_dtype=False)
+    assert fresh.meta(config, 1)["wall_s"] == 2.0 and fresh.meta(config, 1)["trainer"] == "single"
+    log.unlink()
+    sweep = run_sweep({"a": config}, [0, 1, 2], store=fresh, workers=1, progress=False)
+    assert sweep.trained == 1 and calls(log) == ["2"]
+    assert [r["reused"] for r in sweep.records()] == [True, True, False]
+    assert fresh.path(config, 2).is_file()
+    assert not (tmp_path / "archive" / "CountingConfig" / fresh.path(config, 2).name).exists()
+    seeds = [meta["seed"] for _, meta in fresh.stored("CountingConfig")]
+    assert seeds[0] == 2 and sorted(seeds[1:]) == [0, 1]  # its own runs first, then the archived ones
+    assert ResultStore(tmp_path / "new").get(config, 0) is None  # an explicit root has no archive by default
+
+
+def test_archived_runs_are_keyed_like_stored_ones_and_selected_by_class_and_time(tmp_path, monkeypatch):
+    from datetime import UTC, datetime, timedelta
+
+    config = CountingConfig(log=str(tmp_path / "log"))
+    store = ResultStore(tmp_path / "store", archive=tmp_path / "archive")
+    store.put(config, 0, config.run(0), wall_s=0.0)
+    assert store.archive_runs("ReinforceConfig") == []
+    assert store.archive_runs(since=datetime.now(UTC) + timedelta(minutes=1)) == []
+    assert len(store.archive_runs("CountingConfig", since=datetime.now(UTC) - timedelta(minutes=1))) == 1
+    fresh = ResultStore(tmp_path / "fresh", archive=tmp_path / "archive")
+    assert fresh.get(config, 0) is not None
+    monkeypatch.setattr(store_module, "code_hash", lambda module: "changed-code")
+    assert fresh.get(config, 0) is None  # a code change makes an archived run unreachable, not stale
+    with pytest.raises(StoreError, match="no archive folder"):
+        ResultStore(tmp_path / "bare").archive_runs()
+
+
+def test_corrupt_archived_run_is_recomputed_but_left_for_git_to_restore(tmp_path):
+    config = CountingConfig(log=str(tmp_path / "log"))
+    store = ResultStore(tmp_path / "store", archive=tmp_path / "archive")
+    store.put(config, 0, config.run(0), wall_s=0.0)
+    (archived,) = store.archive_runs()
+    archived.write_bytes(archived.read_bytes()[:40])
+    fresh = ResultStore(tmp_path / "fresh", archive=tmp_path / "archive")
+    with pytest.warns(UserWarning, match="ignoring corrupt archived result"):
+        assert fresh.get(config, 0) is None
+    assert archived.is_file()

@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import ast
 import dataclasses
+import datetime
 import importlib
 import inspect
 import os
@@ -37,6 +38,7 @@ EXAMPLES = """examples:
   pglab run pglab.algos.reinforce:ReinforceConfig --seed 0 --set episodes=300 --set baseline=constant
   pglab sweep pglab.algos.reinforce:ReinforceConfig --seeds 0 1 2 --workers 2
   pglab show ReinforceConfig
+  pglab archive ReinforceConfig --since 2026-12-20
   pglab list
   pglab bench reinforce_throughput --seconds 2
 """
@@ -86,6 +88,17 @@ def _int_at_least(low: int, what: str):
 
 _non_negative_int = _int_at_least(0, "a non-negative integer")
 _positive_int = _int_at_least(1, "a positive integer")
+
+
+def _utc_time(text: str) -> datetime.datetime:
+    """An argparse ``type`` for an ISO date or time (UTC unless it names a zone)."""
+    try:
+        moment = datetime.datetime.fromisoformat(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"expected an ISO date or time such as 2026-12-20 or 2026-12-20T15:00, got {text!r}"
+        ) from None
+    return moment if moment.tzinfo else moment.replace(tzinfo=datetime.UTC)
 
 
 # ---------------------------------------------------------------------------------------------- configs
@@ -367,7 +380,22 @@ def _cmd_show(args: argparse.Namespace) -> int:
             f"  path: {path}\n  config: {fields}\n  versions: {versions}\n  commit: {meta['commit']}"
         )
     runs = "run" if count == 1 else "runs"
-    print(f"{count} stored {runs}{f' of {config_class}' if config_class else ''} in {store.root}")
+    where = f"{store.root}" + (f" and the archive {store.archive}" if store.archive is not None else "")
+    print(f"{count} stored {runs}{f' of {config_class}' if config_class else ''} in {where}")
+    return 0
+
+
+def _cmd_archive(args: argparse.Namespace) -> int:
+    store = _store(writable=False)
+    config_class = args.config_class.rpartition(":")[2] if args.config_class else None
+    with _user_input():
+        written = store.archive_runs(config_class, since=args.since)
+    megabytes = sum(path.stat().st_size for path in written) / 1e6
+    runs = "run" if len(written) == 1 else "runs"
+    print(
+        f"archived {len(written)} {runs} ({megabytes:.1f} MB) from {store.root} into {store.archive}"
+        + (f"; commit them: git add {store.archive}" if written else "")
+    )
     return 0
 
 
@@ -435,6 +463,22 @@ def build_parser() -> argparse.ArgumentParser:
         "config_class", nargs="?", help="only runs of this config class (Class or module:Class)"
     )
     show.set_defaults(handler=_cmd_show)
+
+    archive = sub.add_parser(
+        "archive",
+        help="copy stored runs into the committed archive (archive/), so a fresh clone reuses them",
+    )
+    archive.add_argument(
+        "config_class", nargs="?", help="only runs of this config class (Class or module:Class)"
+    )
+    archive.add_argument(
+        "--since",
+        type=_utc_time,
+        default=None,
+        metavar="TIME",
+        help="only runs finished at or after this ISO date or time (UTC unless it names a zone)",
+    )
+    archive.set_defaults(handler=_cmd_archive)
 
     listing = sub.add_parser("list", help="list notebooks, config classes, benchmarks and scales")
     listing.set_defaults(handler=_cmd_list)

@@ -34,6 +34,22 @@ def results_root() -> Path:
     return Path(value).resolve()
 
 
+def archive_root() -> Path:
+    """The committed run archive: ``PGLAB_ARCHIVE`` or ``<root>/archive``.
+
+    It holds stored runs in the results store's layout, committed to git, so that runs too long for one
+    session (paper scale) survive a fresh clone; :class:`pglab.store.ResultStore` reads it after its own folder.
+    """
+    value = os.environ.get("PGLAB_ARCHIVE")
+    if value is None:
+        return (project_root() / "archive").resolve()
+    if not value.strip():
+        raise ValueError(
+            f"PGLAB_ARCHIVE must be a folder path, got {value!r}; unset it to use {project_root() / 'archive'}"
+        )
+    return Path(value).resolve()
+
+
 def build_root() -> Path:
     """Scratch output (smoke-scale figures, executed notebooks): ``<root>/build``."""
     return project_root() / "build"

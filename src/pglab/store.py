@@ -10,6 +10,11 @@ by :meth:`ResultStore.get`, so the run is recomputed).
 A finished run is never lost: :meth:`ResultStore.check_writable` fails fast before training, and if writing
 a finished run fails anyway (disk full, a read-only folder, a directory in the file's place), the run is
 saved under :func:`rescue_roots` and the :class:`StoreError` says where.
+
+Runs too long for one session survive a fresh clone through the *archive* (:func:`pglab.paths.archive_root`,
+committed to git): the store reads a run there when its own folder lacks it, and :meth:`ResultStore.archive_runs`
+(``pglab archive``) copies stored runs into it. Archived runs are keyed like any other, so a code or version
+change makes them unreachable rather than stale.
 """
 
 from __future__ import annotations
@@ -19,6 +24,7 @@ import hashlib
 import io
 import json
 import os
+import shutil
 import tempfile
 import warnings
 import zlib
@@ -30,7 +36,7 @@ from typing import Any
 import pandas as pd
 
 from pglab.experiment import config_dict
-from pglab.paths import build_root, results_root
+from pglab.paths import archive_root, build_root, results_root
 from pglab.provenance import code_hash, git_commit, package_versions
 from pglab.results import RunResult
 
@@ -122,13 +128,35 @@ def _reason(err: OSError) -> str:
 
 
 class ResultStore:
-    """A folder of stored runs: ``<root>/<ConfigClass>/<key>.json.gz``."""
+    """A folder of stored runs, ``<root>/<ConfigClass>/<key>.json.gz``, read through to an optional archive
+    folder of the same layout (read-only here; written only by :meth:`archive_runs`).
 
-    def __init__(self, root: str | os.PathLike | None = None) -> None:
+    ``ResultStore()`` is the project's store: ``PGLAB_RESULTS`` (or ``results/``) over the committed
+    :func:`~pglab.paths.archive_root`. An explicit ``root`` has no archive unless one is given.
+    """
+
+    def __init__(
+        self, root: str | os.PathLike | None = None, archive: str | os.PathLike | None = None
+    ) -> None:
         self.root = Path(root) if root is not None else results_root()
+        if archive is None and root is None:
+            archive = archive_root()
+        self.archive = Path(archive) if archive is not None else None
 
     def path(self, config: Any, seed: int) -> Path:
+        """Where this store writes the run (in its own folder, never the archive)."""
         return self.root / type(config).__name__ / f"{run_key(config, seed)}.json.gz"
+
+    def _find(self, config: Any, seed: int) -> Path | None:
+        """The run's file: in the store's folder, else in the archive; None if in neither."""
+        path = self.path(config, seed)
+        if path.is_file():
+            return path
+        if self.archive is not None:
+            archived = self.archive / path.relative_to(self.root)
+            if archived.is_file():
+                return archived
+        return None
 
     def check_writable(self) -> None:
         """Raise :class:`StoreError` naming the folder unless a file can be created (and removed) in it.
@@ -229,27 +257,59 @@ class ResultStore:
         return document["meta"], result
 
     def get(self, config: Any, seed: int) -> RunResult | None:
-        """The stored run, or None if absent; a corrupt file is removed (with a warning) and None returned."""
-        path = self.path(config, seed)
-        if not path.is_file():
+        """The stored (or archived) run, or None if absent. A corrupt file in the store's folder is removed
+        (with a warning) and None returned; a corrupt archived file is left for git to restore, with a warning."""
+        path = self._find(config, seed)
+        if path is None:
             return None
         try:
             return self._read(path)[1]
         except CorruptResult as err:
-            warnings.warn(f"discarding corrupt stored result ({err}); it will be recomputed", stacklevel=2)
-            path.unlink(missing_ok=True)
+            if path.is_relative_to(self.root):
+                warnings.warn(
+                    f"discarding corrupt stored result ({err}); it will be recomputed", stacklevel=2
+                )
+                path.unlink(missing_ok=True)
+            else:
+                warnings.warn(
+                    f"ignoring corrupt archived result ({err}); it will be recomputed", stacklevel=2
+                )
             return None
 
     def meta(self, config: Any, seed: int) -> dict[str, Any]:
-        """The stored run's metadata (config, seed, versions, commit, trainer, wall time)."""
-        return self._read(self.path(config, seed))[0]
+        """The stored (or archived) run's metadata (config, seed, versions, commit, trainer, wall time)."""
+        return self._read(self._find(config, seed) or self.path(config, seed))[0]
 
-    def stored(self, config_class: str | None = None) -> Iterator[tuple[Path, dict[str, Any] | None]]:
+    def stored(
+        self, config_class: str | None = None, archived: bool = True
+    ) -> Iterator[tuple[Path, dict[str, Any] | None]]:
         """Every stored run's path and metadata (None if the file is corrupt), optionally of one config class
-        (its name, e.g. ``ReinforceConfig``), in path order."""
+        (its name, e.g. ``ReinforceConfig``): the store's folder in path order, then (if ``archived``) the
+        archive's runs that the folder lacks."""
         pattern = f"{config_class}/*.json.gz" if config_class else "*/*.json.gz"
-        for path in sorted(self.root.glob(pattern)):
+        own = sorted(self.root.glob(pattern))
+        names = {path.relative_to(self.root) for path in own}
+        others = [] if self.archive is None or not archived else sorted(self.archive.glob(pattern))
+        for path in own + [p for p in others if p.relative_to(self.archive) not in names]:
             try:
                 yield path, self._read(path)[0]
             except CorruptResult:
                 yield path, None
+
+    def archive_runs(self, config_class: str | None = None, since: datetime | None = None) -> list[Path]:
+        """Copy the store's runs (optionally of one config class, finished at or after ``since``) into the
+        archive, skipping runs it already holds; return the archive paths written. Corrupt runs are skipped."""
+        if self.archive is None:
+            raise StoreError(f"the store at {self.root} has no archive folder to copy runs into")
+        written = []
+        for path, meta in self.stored(config_class, archived=False):
+            if meta is None or (since is not None and datetime.fromisoformat(meta["finished"]) < since):
+                continue
+            target = self.archive / path.relative_to(self.root)
+            if target.is_file():
+                continue
+            target.parent.mkdir(parents=True, exist_ok=True)
+            shutil.copyfile(path, target)
+            os.chmod(target, FILE_MODE)
+            written.append(target)
+        return written
