@@ -6,7 +6,6 @@ from __future__ import annotations
 import json
 import re
 import shutil
-import subprocess
 import textwrap
 from collections import Counter
 
@@ -305,15 +304,54 @@ def test_a_cell_over_its_limit_fails_by_name_and_default_scale_has_no_limit(proj
     smoke_readme = (project / "build" / "smoke" / "report" / "README.md").read_text()
     assert "good.py failed in cell 3 (`import time`): it ran past the per-cell limit of 8 s" in smoke_readme
     limits = []  # what the default scale hands the notebook subprocess
-    run = subprocess.run
+    run = report._run_echoing
 
-    def spy(cmd, **kwargs):
-        limits.append((kwargs["timeout"], "--cell-timeout" in cmd))
-        return run(cmd, **kwargs)
+    def spy(cmd, env, timeout, quiet):
+        limits.append((timeout, "--cell-timeout" in cmd))
+        return run(cmd, env, timeout, quiet)
 
-    monkeypatch.setattr(report.subprocess, "run", spy)
+    monkeypatch.setattr(report, "_run_echoing", spy)
     assert report.build("default", quiet=True) == 0  # the 12 s cell runs to the end
     assert limits == [(None, False)] and report.TIMEOUTS["default"] == report.TIMEOUTS["paper"] == (
         None,
         None,
     )
+
+
+def test_progress_echo_keeps_the_newest_tqdm_bar_and_throttles():
+    lines, now = [], [0.0]
+    echo = report.ProgressEcho("nb", every_s=60, write=lines.append, clock=lambda: now[0])
+    echo.feed("TqdmWarning: IProgress not found\n")  # not a bar: never echoed
+    echo.feed("\rsweep:  10%|#         | 1/10 [00:06<00:54,  6.00s/it]")
+    now[0] = 30.0
+    echo.feed("\rsweep:  20%|##        | 2/10 [00:12<00:48,  6.00s/it]")  # within the minute: held back
+    now[0] = 61.0
+    echo.feed(
+        "\rsweep:  30%|###       | 3/10 [00:18<00:42,  6.00s/it]\rsweep:  40%|####      | 4/10 [00:24<00:36,  6.00s/it]"
+    )
+    echo.cell_done(7, "\nresult = run_sweep(configs)\nmore()", seconds=59.0)
+    echo.cell_done(8, "result = run_sweep(configs)\nmore()", seconds=125.4)
+    assert lines == [
+        "[pglab report] nb: sweep:  10%|#         | 1/10 [00:06<00:54,  6.00s/it]",
+        "[pglab report] nb: sweep:  40%|####      | 4/10 [00:24<00:36,  6.00s/it]",
+        "[pglab report] nb: cell 8 (`result = run_sweep(configs)`) done in 125 s",
+    ]
+
+
+PROGRESSING = GOOD.replace(
+    "# %% [markdown]\n# ## Discussion",
+    "# %%\nimport time\nfrom tqdm.auto import tqdm\nfor _ in tqdm(range(4), desc='toy loop'):\n    time.sleep(0.6)\n\n"
+    "# %% [markdown]\n# ## Discussion",
+)
+
+
+def test_a_running_notebook_prints_its_progress_and_its_slow_cells(project, capsys):
+    (project / "labs" / "good.py").write_text(PROGRESSING)
+    assert report.build("smoke", progress_every=0.5) == 0
+    out = capsys.readouterr().out
+    bars = [line for line in out.splitlines() if line.startswith("[pglab report] good: toy loop:")]
+    assert bars and all(re.search(r"\d/4 \[", line) for line in bars), out
+    assert re.search(r"^\[pglab report\] good: cell 3 \(`import time`\) done in \d+ s$", out, re.M), out
+    assert "IProgress" not in out
+    assert report.build("smoke", progress_every=0.5, quiet=True, force=True) == 0
+    assert capsys.readouterr().out == ""

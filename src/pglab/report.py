@@ -24,6 +24,7 @@ import shutil
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 from collections import Counter
 from dataclasses import dataclass, field
@@ -126,13 +127,49 @@ TIMEOUTS: dict[str, tuple[int | None, int | None]] = {
 }
 
 
+#: A running notebook's progress (its newest tqdm bar, and each code cell that ran this long) is echoed at most
+#: this often, in seconds: a paper build's cell can train for hours, and its bars live inside the notebook.
+PROGRESS_EVERY_S = 60.0
+PROGRESS_PREFIX = "[pglab report] "
+_TQDM_LINE = re.compile(r"\[\d+:\d\d")  # tqdm's "[elapsed<remaining" or "[elapsed, rate" bracket
+
+
+class ProgressEcho:
+    """Echo a notebook's progress through ``write``: its newest tqdm line from the text it streams to stderr,
+    at most once every ``every_s`` (the first one at once), prefixed with the notebook's name."""
+
+    def __init__(self, name: str, every_s: float, write=None, clock=time.monotonic) -> None:
+        self.name, self.every_s, self.clock = name, every_s, clock
+        self.write = write or (lambda line: print(line, file=sys.stderr, flush=True))
+        self._last = -float("inf")
+
+    def feed(self, text: str) -> None:
+        """Take a chunk of a cell's stderr (tqdm redraws a bar after ``\\r``)."""
+        bars = [part.strip() for part in re.split(r"[\r\n]", text) if _TQDM_LINE.search(part)]
+        if bars and self.clock() - self._last >= self.every_s:
+            self._last = self.clock()
+            self.write(f"{PROGRESS_PREFIX}{self.name}: {bars[-1]}")
+
+    def cell_done(self, index: int, source: str, seconds: float) -> None:
+        """Report a code cell that ran at least ``every_s``."""
+        if seconds >= self.every_s:
+            head = source.strip().splitlines()[0][:60] if source.strip() else ""
+            self.write(f"{PROGRESS_PREFIX}{self.name}: cell {index} (`{head}`) done in {seconds:.0f} s")
+
+
 def execute_notebook(
-    path: Path, scale: str, output: Path, cell_timeout: int | None, kernel: str = KERNEL_NAME
+    path: Path,
+    scale: str,
+    output: Path,
+    cell_timeout: int | None,
+    kernel: str = KERNEL_NAME,
+    progress_every: float = PROGRESS_EVERY_S,
 ) -> None:
     """Run one notebook in this process (called in a subprocess by :func:`build`).
 
     Each code cell's metadata records the figures it wrote (``pglab.figures``), so the page shows them
-    inline. Raises SystemExit(1) with a message naming the notebook and the failing cell.
+    inline. Progress goes to stderr as :class:`ProgressEcho` lines. Raises SystemExit(1) with a message naming
+    the notebook and the failing cell.
     """
     import jupytext
     import nbformat
@@ -145,18 +182,31 @@ def execute_notebook(
     figures = figure_dir(path.stem, scale)
     seen: dict[Path, int] = {}
     _figures_written(figures, seen)
+    echo = ProgressEcho(path.stem, progress_every)
+    started = {}
 
-    def record_figures(cell, **_) -> None:
+    def note_start(cell_index, **_) -> None:
+        started[cell_index] = time.monotonic()
+
+    def record_figures(cell, cell_index, **_) -> None:
         written = _figures_written(figures, seen)
         if written:
             cell.metadata.setdefault("pglab", {})["figures"] = written
+        echo.cell_done(cell_index, cell.source, time.monotonic() - started.get(cell_index, time.monotonic()))
 
-    client = NotebookClient(
+    class EchoingClient(NotebookClient):
+        def process_message(self, msg, cell, cell_index):
+            if msg["msg_type"] == "stream" and msg["content"].get("name") == "stderr":
+                echo.feed(msg["content"].get("text", ""))
+            return super().process_message(msg, cell, cell_index)
+
+    client = EchoingClient(
         nb,
         kernel_name=kernel,
         timeout=cell_timeout,
         startup_timeout=120,
         resources={"metadata": {"path": str(path.parent)}},
+        on_cell_start=note_start,
         on_cell_executed=record_figures,
     )
     output.parent.mkdir(parents=True, exist_ok=True)
@@ -281,10 +331,12 @@ def build(
     cell_timeout: int | None = None,
     notebook_timeout: int | None = None,
     quiet: bool = False,
+    progress_every: float = PROGRESS_EVERY_S,
 ) -> int:
     """Execute the notebooks that changed and write the site; return the number of failed notebooks.
 
-    ``cell_timeout`` / ``notebook_timeout`` (seconds) default to the scale's :data:`TIMEOUTS`.
+    ``cell_timeout`` / ``notebook_timeout`` (seconds) default to the scale's :data:`TIMEOUTS`. A running
+    notebook's progress is printed at most every ``progress_every`` seconds (:class:`ProgressEcho`).
 
     ``only`` limits execution to those notebooks; the report still lists every notebook, marking the
     others ``cached`` (up to date), ``stale`` (outputs from older code or another scale's run) or ``not built``.
@@ -315,7 +367,7 @@ def build(
         elif run.name not in selected:
             run.status = "stale" if claims_file.is_file() else "not built"
         else:
-            _execute(run, scale, cell_timeout, notebook_timeout, env, quiet)
+            _execute(run, scale, cell_timeout, notebook_timeout, env, quiet, progress_every)
             if run.status == "executed":
                 recorded[run.name] = {"hash": key, "seconds": round(run.seconds, 1)}
             else:
@@ -361,10 +413,42 @@ def build(
     return failed
 
 
+def _run_echoing(cmd: list[str], env, timeout: int | None, quiet: bool) -> tuple[int | None, str]:
+    """Run ``cmd``, printing its :data:`PROGRESS_PREFIX` stderr lines as they come (unless ``quiet``); return
+    its exit status (None if it ran past ``timeout`` and was killed) and its last other stderr line."""
+    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    others: list[str] = []
+
+    def read() -> None:
+        for line in proc.stderr:
+            if line.startswith(PROGRESS_PREFIX):
+                if not quiet:
+                    print(line.rstrip(), flush=True)
+            elif line.strip():
+                others.append(line.strip())
+
+    reader = threading.Thread(target=read, daemon=True)
+    reader.start()
+    try:
+        status = proc.wait(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.wait()
+        status = None
+    reader.join()
+    return status, (others or ["no output"])[-1]
+
+
 def _execute(
-    run: NotebookRun, scale: str, cell_timeout: int | None, notebook_timeout: int | None, env, quiet: bool
+    run: NotebookRun,
+    scale: str,
+    cell_timeout: int | None,
+    notebook_timeout: int | None,
+    env,
+    quiet: bool,
+    progress_every: float = PROGRESS_EVERY_S,
 ) -> None:
-    """Execute one notebook in a subprocess, setting its status, time and error."""
+    """Execute one notebook in a subprocess, echoing its progress, and set its status, time and error."""
     if not quiet:
         source = run.path.relative_to(project_root())
         print(f"[pglab report] executing {source} at scale {scale} ...", flush=True)
@@ -379,13 +463,14 @@ def _execute(
         scale,
         "--output",
         str(_executed_path(run.name, scale)),
+        "--progress-every",
+        str(progress_every),
         *(["--cell-timeout", str(cell_timeout)] if cell_timeout else []),
     ]
-    try:
-        proc = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=notebook_timeout)
-        ok, message = proc.returncode == 0, (proc.stderr.strip().splitlines() or ["no output"])[-1]
-    except subprocess.TimeoutExpired:
-        ok, message = False, f"{run.path.name} exceeded the overall limit of {notebook_timeout} s"
+    status, message = _run_echoing(cmd, env, notebook_timeout, quiet)
+    ok = status == 0
+    if status is None:
+        message = f"{run.path.name} exceeded the overall limit of {notebook_timeout} s"
     run.seconds = time.perf_counter() - t0
     if ok:
         run.status = "executed"
@@ -654,8 +739,15 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--cell-timeout", type=int, default=None)
     parser.add_argument("--execute-one", type=Path, required=True)
     parser.add_argument("--output", type=Path)
+    parser.add_argument("--progress-every", type=float, default=PROGRESS_EVERY_S)
     args = parser.parse_args(argv)
-    execute_notebook(args.execute_one, validate_scale(args.scale), args.output, args.cell_timeout)
+    execute_notebook(
+        args.execute_one,
+        validate_scale(args.scale),
+        args.output,
+        args.cell_timeout,
+        progress_every=args.progress_every,
+    )
     return 0
 
 
