@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
+import warnings
 
 import gymnasium as gym
 import numpy as np
@@ -20,6 +21,7 @@ from pglab.algos.offpolicy import (
     QLearningConfig,
     make_tabular_env,
 )
+from pglab.algos.offpolicy.tabular import _Log
 from pglab.envs.corridor import corridor_fixed_points, corridor_policy, short_corridor_mdp
 from pglab.policies import LinearGaussianPolicy, LinearSoftmaxPolicy
 
@@ -341,7 +343,8 @@ def test_run_many_equals_separate_runs_and_is_deterministic(config):
         alone = config.run(seed)
         pd.testing.assert_frame_equal(alone.tables["trace"], result.tables["trace"])
         pd.testing.assert_frame_equal(
-            alone.episodes.drop(columns="wall_s"), result.episodes.drop(columns="wall_s")
+            alone.tables["behaviour"].drop(columns="wall_s"),
+            result.tables["behaviour"].drop(columns="wall_s"),
         )
         same = {k: v for k, v in alone.scalars.items() if k != "train_wall_s"}
         assert same == pytest.approx(
@@ -350,15 +353,17 @@ def test_run_many_equals_separate_runs_and_is_deterministic(config):
     assert not together[0].tables["trace"].equals(together[1].tables["trace"])
 
 
-def test_run_result_tables_and_episodes():
+def test_run_result_tables_and_behaviour_summary():
     result = OffPACConfig(critic="td", total_timesteps=1000, trace_every=250, alpha=0.01, beta=0.01).run(0)
     trace = result.tables["trace"]
     assert list(trace.columns) == ["env_steps", "state", "pi_left", "pi_right", "v_hat"]
     assert trace["env_steps"].unique().tolist() == [0, 250, 500, 750, 1000]
     np.testing.assert_allclose(trace["pi_left"] + trace["pi_right"], 1.0)
-    episodes = result.episodes
-    assert episodes["length"].sum() <= 1000 and episodes["env_steps"].iloc[-1] == episodes["length"].sum()
-    np.testing.assert_array_equal(episodes["return"], -episodes["length"])  # -1 per step on the corridor
+    assert result.episodes.empty  # behaviour episodes are summarised per block, not logged one by one
+    behaviour = result.tables["behaviour"]
+    assert behaviour["env_steps"].tolist() == [250, 500, 750, 1000]
+    np.testing.assert_array_equal(behaviour["return_mean"], -behaviour["length_mean"])  # -1 a step
+    assert (behaviour["episodes"] * behaviour["length_mean"]).sum() <= 1000
     assert result.scalars["final_pi_right_S0"] == trace["pi_right"].iloc[-1]
     tail = trace[(trace["state"] == "S0") & (trace["env_steps"] >= 800)]["pi_right"].mean()
     assert result.scalars["tail_pi_right_S0"] == pytest.approx(tail)
@@ -370,7 +375,7 @@ def test_diverging_run_is_flagged_and_keeps_its_log():
     with pytest.warns(UserWarning, match="diverged"):
         result = config.run(0)
     assert result.scalars["diverged"] == 1.0 and result.scalars["diverged_at_step"] <= 2000
-    assert result.tables["trace"]["env_steps"].iloc[-1] == 2000 and len(result.episodes) > 0
+    assert result.tables["trace"]["env_steps"].iloc[-1] == 2000 and len(result.tables["behaviour"]) == 20
 
 
 def test_configs_are_json_serialisable_experiments():
@@ -470,3 +475,67 @@ def test_online_gac_converges_near_the_analytic_fixed_point():
     tails = np.array([r.scalars["tail_pi_right_S0"] for r in results])
     target = corridor_fixed_points(0.8)[0].x  # 0.6387
     assert np.median(tails) == pytest.approx(target, abs=0.01), (np.median(tails), target, np.sort(tails))
+
+
+def test_behaviour_summary_counts_episodes_across_blocks_as_worked_by_hand():
+    """Two runs, two blocks of 4 steps. Run 0: an episode of 2 steps (1 + 2 = 3) ends in block 1; in block 2 the
+    episode begun in block 1 ends (3 + 4 + 5 = 12, 3 steps), then another (6 + 7 + 8 = 21, 3 steps). Run 1: no
+    episode ends in block 1; one of 6 steps (4 + 2 + 2 = 8) ends in block 2."""
+    log = _Log(2)
+    done = np.zeros((4, 2), dtype=bool)
+    done[1, 0] = True
+    log.episodes(np.array([[1.0, 1.0], [2.0, 1.0], [3.0, 1.0], [4.0, 1.0]]), done, 4, 0.5)
+    done = np.zeros((4, 2), dtype=bool)
+    done[[0, 3], 0] = True
+    done[1, 1] = True
+    log.episodes(np.array([[5.0, 2.0], [6.0, 2.0], [7.0, 2.0], [8.0, 2.0]]), done, 8, 1.0)
+    first, second = log.blocks
+    np.testing.assert_array_equal(first["episodes"], [1, 0])
+    np.testing.assert_array_equal(first["return_mean"], [3.0, np.nan])
+    np.testing.assert_array_equal(first["length_mean"], [2.0, np.nan])
+    np.testing.assert_array_equal(second["episodes"], [2, 1])
+    np.testing.assert_array_equal(second["return_mean"], [(12.0 + 21.0) / 2, 8.0])
+    np.testing.assert_array_equal(second["length_mean"], [3.0, 6.0])
+    np.testing.assert_array_equal(log.partial_return, [0.0, 4.0])
+    np.testing.assert_array_equal(log.partial_length, [0, 2])
+
+
+def test_a_lambda_and_step_size_grid_trains_as_one_batch_equal_to_each_run_alone(monkeypatch):
+    """The corridor's lambda sweep: configs that differ only in lambdas and step sizes share one lockstep batch,
+    and each run equals its run alone bit for bit (also beside a diverging run and with a GTD critic)."""
+    budget = dict(total_timesteps=2000, trace_every=100)
+    pairs = [
+        (GACConfig(lam=0.0, **budget), 3),
+        (GACConfig(lam=0.9, alpha=0.01, beta=0.003, **budget), 3),
+        (GACConfig(lam=0.5, lam_actor=0.8, **budget), 4),
+        (GACConfig(lam=0.9, alpha=50.0, beta=50.0, **budget), 0),  # diverges by step 1,700
+        (OffPACConfig(lam=0.9, critic="gtd", alpha_h=0.002, **budget), 3),
+        (OffPACConfig(lam=0.0, critic="gtd", **budget), 6),
+    ]
+    batches = []
+    train_batch = GACConfig.train_batch
+
+    def spy(self, configs, seeds, progress=False):
+        batches.append(len(configs))
+        return train_batch(self, configs, seeds, progress)
+
+    monkeypatch.setattr(GACConfig, "train_batch", spy)
+    with pytest.warns(UserWarning, match="diverged"):
+        gac = GACConfig.run_group(pairs[:4])
+    assert batches == [4]  # one lockstep batch for the whole GAC grid
+    offpac = OffPACConfig.run_group(pairs[4:])
+    for (config, seed), grouped in zip(pairs, gac + offpac, strict=True):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            alone = config.run(seed)
+        pd.testing.assert_frame_equal(alone.tables["trace"], grouped.tables["trace"])
+        assert {k: v for k, v in alone.scalars.items() if k != "train_wall_s"} == pytest.approx(
+            {k: v for k, v in grouped.scalars.items() if k != "train_wall_s"}, nan_ok=True
+        )
+    assert gac[3].scalars["diverged"] == 1.0 and gac[1].scalars["diverged"] == 0.0
+    with pytest.raises(ValueError, match="at most in"):
+        GACConfig(**budget).train_batch([GACConfig(gamma=0.9, **budget)], [0])
+    with pytest.raises(
+        TypeError, match=r"run_group takes \(OffPACConfig or GACConfig, seed\) pairs, got a QLe"
+    ):
+        GACConfig.run_group([(QLearningConfig(), 0)])

@@ -156,7 +156,10 @@ def test_batch_key_and_bad_groups():
     for field, value in (("lam", 0.5), ("critic", "gtd"), ("episodes", 200), ("algorithm", "offpac")):
         assert batch_key(base) != batch_key(dataclasses.replace(base, **{field: value})), field
     assert batch_key(base) != batch_key(PendulumOffPolicyConfig())
-    with pytest.raises(TypeError, match="run_batched takes .* got a str"):
+    with pytest.raises(
+        TypeError,
+        match=r"takes \(MountainCarOffPolicyConfig or PendulumOffPolicyConfig, seed\) pairs, got a str",
+    ):
         run_batched([("gac", 0)])
     with pytest.raises(ValueError, match="seeds must be non-negative"):
         run_batched([(base, -1)])

@@ -40,7 +40,7 @@ import math
 import time
 import warnings
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from typing import ClassVar
 
 import numpy as np
@@ -48,7 +48,8 @@ import pandas as pd
 from tqdm.auto import tqdm
 
 from pglab.algos.offpolicy.sparse import SparseOffPolicyActorCritic
-from pglab.algos.offpolicy.tabular import CRITICS, LinearOffPolicyActorCritic
+from pglab.algos.offpolicy.tabular import CRITICS, LinearOffPolicyActorCritic, train_in_batches
+from pglab.algos.offpolicy.tabular import batch_key as lockstep_key
 from pglab.envs.classic_batched import BatchedMountainCar, BatchedPendulum
 from pglab.envs.tiles import TileCoder, mountain_car_coder, pendulum_coder, pendulum_state
 from pglab.policies import LinearGaussianPolicy, LinearSoftmaxPolicy
@@ -444,31 +445,19 @@ class _OffPolicyControlConfig:
 
 def batch_key(config: _OffPolicyControlConfig) -> tuple:
     """Configs with equal keys share one lockstep batch: the same class and every field but :data:`PER_RUN_FIELDS`."""
-    return (type(config), *(getattr(config, f.name) for f in fields(config) if f.name not in PER_RUN_FIELDS))
+    return lockstep_key(config, PER_RUN_FIELDS)
 
 
 def run_batched(pairs: list[tuple[_OffPolicyControlConfig, int]], progress: bool = False) -> list[RunResult]:
     """Train every ``(config, seed)`` pair and return the results in the order of ``pairs``: the pairs are grouped
     by :func:`batch_key` and each group is trained as one lockstep batch (``train_batch``), one group after
     another. Each result equals ``config.run(seed)`` number for number."""
-    pairs = list(pairs)
-    for config, _ in pairs:
-        if not isinstance(config, _OffPolicyControlConfig):
-            raise TypeError(
-                "run_batched takes (MountainCarOffPolicyConfig or PendulumOffPolicyConfig, seed) pairs, got a "
-                f"{type(config).__name__}"
-            )
-    seeds = check_seeds([seed for _, seed in pairs])
-    groups: dict[tuple, list[int]] = {}
-    for i, (config, _) in enumerate(pairs):
-        groups.setdefault(batch_key(config), []).append(i)
-    results: list[RunResult | None] = [None] * len(pairs)
-    for indices in groups.values():
-        configs = [pairs[i][0] for i in indices]
-        trained = configs[0].train_batch(configs, [seeds[i] for i in indices], progress)
-        for i, result in zip(indices, trained.results, strict=True):
-            results[i] = result
-    return results
+    return train_in_batches(
+        pairs,
+        PER_RUN_FIELDS,
+        _OffPolicyControlConfig,
+        lambda configs, seeds: configs[0].train_batch(configs, seeds, progress).results,
+    )
 
 
 @dataclass(frozen=True)

@@ -26,14 +26,17 @@ The engine runs R independent runs in lockstep (arrays of shape (R, ...)). Becau
 depend on the learner, behaviour data is sampled a block at a time (:class:`TabularBatchEnv`) and the learner
 (:class:`LinearOffPolicyActorCritic`) then walks through it step by step. Run ``seed`` draws all its random
 numbers from ``numpy.random.default_rng(seed)`` in a fixed order, so ``run_many(seeds)`` equals
-``[run(s) for s in seeds]`` number for number.
+``[run(s) for s in seeds]`` number for number. ``run_group(pairs)`` (what :func:`pglab.sweep.run_sweep` calls)
+also batches configs that differ only in their lambdas and step sizes (:data:`PER_RUN_FIELDS`): the corridor's
+lambda sweep trains as one batch per worker, about 3x cheaper per run-step than a batch per lambda.
 """
 
 from __future__ import annotations
 
 import time
 import warnings
-from dataclasses import dataclass
+from collections.abc import Callable
+from dataclasses import dataclass, fields
 
 import gymnasium as gym
 import numpy as np
@@ -214,6 +217,8 @@ class LinearOffPolicyActorCritic:
     """State and one-step update of R linear off-policy actor-critics (module docstring equations).
 
     ``emphatic=True`` is GAC (F-weighted actor trace), ``False`` Degris' Off-PAC trace. Parameters start at 0.
+    Lambdas and step sizes are scalars or per-run arrays shaped to broadcast: lambdas (R,), alpha and alpha_h
+    (R, 1), beta (R, 1, ...) over theta's axes; a run's numbers do not depend on the others'.
     """
 
     def __init__(
@@ -223,17 +228,18 @@ class LinearOffPolicyActorCritic:
         n_features: int,
         *,
         gamma: float,
-        lam_critic: float,
-        lam_actor: float,
-        alpha: float,
-        beta: float,
+        lam_critic: float | np.ndarray,
+        lam_actor: float | np.ndarray,
+        alpha: float | np.ndarray,
+        beta: float | np.ndarray,
         critic: str = "td",
-        alpha_h: float = 0.0,
+        alpha_h: float | np.ndarray = 0.0,
         emphatic: bool = True,
         interest: str = "excursion",
     ) -> None:
         self.policy = policy
         self.gamma, self.lam_critic, self.lam_actor = gamma, lam_critic, lam_actor
+        self._one_lambda = bool(np.array_equal(lam_critic, lam_actor))
         self.alpha, self.beta, self.alpha_h = alpha, beta, alpha_h
         self.gtd, self.emphatic, self.start_interest = critic == "gtd", emphatic, interest == "start"
         self.w = np.zeros((n_runs, n_features))
@@ -268,7 +274,7 @@ class LinearOffPolicyActorCritic:
         rho = pi_a * inv_b
         rho_prev = self.rho_prev * keep  # traces restart at an episode's first step
         c_critic = (self.gamma * self.lam_critic) * rho_prev
-        c_actor = c_critic if self.lam_actor == self.lam_critic else (self.gamma * self.lam_actor) * rho_prev
+        c_actor = c_critic if self._one_lambda else (self.gamma * self.lam_actor) * rho_prev
 
         # traces: e_t = phi_t + c_t e_{t-1}, F_t = i_t + c_t F_{t-1}, psi_t = F_t g_t + c_t psi_{t-1}
         self.e *= c_critic[:, None]
@@ -300,6 +306,42 @@ class LinearOffPolicyActorCritic:
 # --------------------------------------------------------------------------------------------------
 # Configs and the training loop
 # --------------------------------------------------------------------------------------------------
+
+
+PER_RUN_FIELDS = ("lam", "lam_critic", "lam_actor", "alpha", "alpha_h", "beta")
+"""Fields of :class:`GACConfig` / :class:`OffPACConfig` that may differ between the runs of one lockstep batch:
+each run takes its own lambdas and step sizes (the corridor's lambda sweep trains as one batch)."""
+
+
+def batch_key(config, per_run_fields: tuple[str, ...]) -> tuple:
+    """Configs with equal keys can share one lockstep batch: the same class and every field but
+    ``per_run_fields``."""
+    return (type(config), *(getattr(config, f.name) for f in fields(config) if f.name not in per_run_fields))
+
+
+def train_in_batches(
+    pairs,
+    per_run_fields: tuple[str, ...],
+    config_type: type,
+    train: Callable[[list, list[int]], list[RunResult]],
+) -> list[RunResult]:
+    """Train every ``(config, seed)`` pair, grouped by :func:`batch_key` into lockstep batches
+    (``train(configs, seeds)`` per batch), and return the results in the order of ``pairs``."""
+    pairs = list(pairs)
+    for config, _ in pairs:
+        if not isinstance(config, config_type):
+            allowed = " or ".join(c.__name__ for c in config_type.__subclasses__())
+            raise TypeError(f"run_group takes ({allowed}, seed) pairs, got a {type(config).__name__}")
+    seeds = check_seeds([seed for _, seed in pairs])
+    groups: dict[tuple, list[int]] = {}
+    for i, (config, _) in enumerate(pairs):
+        groups.setdefault(batch_key(config, per_run_fields), []).append(i)
+    results: list[RunResult | None] = [None] * len(pairs)
+    for indices in groups.values():
+        trained = train([pairs[i][0] for i in indices], [seeds[i] for i in indices])
+        for i, result in zip(indices, trained, strict=True):
+            results[i] = result
+    return results
 
 
 def make_tabular_env(
@@ -349,42 +391,46 @@ def _policy_columns(policy, theta: np.ndarray, phi: np.ndarray, action_names) ->
 
 
 class _Log:
-    """Per-run bookkeeping of behaviour episodes, trace snapshots and divergence."""
+    """Per-run bookkeeping of behaviour episodes, trace snapshots and divergence.
+
+    Behaviour episodes are summarised per block (the ``behaviour`` table), not logged one by one: the runs learn
+    off-policy, so these are the behaviour policy's episodes, not the learner's, and at paper scale a run has
+    millions of them (the learned policy is in the ``trace`` table). A run's ``episodes`` table is empty.
+    """
 
     def __init__(self, n_runs: int) -> None:
         self.n_runs = n_runs
         self.snapshots: list[dict[str, np.ndarray]] = []
-        self.returns: list[list[np.ndarray]] = [[] for _ in range(n_runs)]
-        self.lengths: list[list[np.ndarray]] = [[] for _ in range(n_runs)]
-        self.walls: list[list[np.ndarray]] = [[] for _ in range(n_runs)]
+        self.blocks: list[dict[str, np.ndarray | float]] = []
         self.partial_return = np.zeros(n_runs)
         self.partial_length = np.zeros(n_runs, dtype=np.int64)
         self.diverged_at = np.full(n_runs, np.nan)
 
-    def episodes(self, reward: np.ndarray, done: np.ndarray, wall: float) -> None:
-        """Record the behaviour episodes that end in a block.
+    def episodes(self, reward: np.ndarray, done: np.ndarray, steps: int, wall: float) -> None:
+        """Summarise the behaviour episodes that end in a block of (T, R) rewards and done flags.
 
-        return = undiscounted sum of rewards; wall_s = seconds since the start when the block was processed.
+        Per run: how many ended, their mean undiscounted return and mean length (NaN if none ended; an episode
+        that began in an earlier block counts whole). ``steps`` = behaviour steps by the block's end; ``wall`` =
+        seconds since the start when the block was processed.
         """
         n_steps = len(reward)
-        for r in range(self.n_runs):
-            totals = np.cumsum(reward[:, r])
-            ends = np.flatnonzero(done[:, r])
-            if ends.size:
-                returns = np.diff(totals[ends], prepend=0.0)
-                lengths = np.diff(ends, prepend=-1)
-                returns[0] += self.partial_return[r]
-                lengths[0] += self.partial_length[r]
-                self.returns[r].append(returns)
-                self.lengths[r].append(lengths)
-                self.walls[r].append(np.full(ends.size, wall))
-                self.partial_return[r], self.partial_length[r] = (
-                    totals[-1] - totals[ends[-1]],
-                    n_steps - 1 - ends[-1],
-                )
-            else:
-                self.partial_return[r] += totals[-1]
-                self.partial_length[r] += n_steps
+        totals = np.cumsum(reward, axis=0)
+        ended = done.sum(axis=0)
+        last = np.where(ended > 0, n_steps - 1 - np.argmax(done[::-1], axis=0), -1)
+        runs = np.arange(self.n_runs)
+        before_last = np.where(ended > 0, totals[np.maximum(last, 0), runs], 0.0)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            self.blocks.append(
+                {
+                    "env_steps": steps,
+                    "episodes": ended,
+                    "return_mean": np.where(ended > 0, (self.partial_return + before_last) / ended, np.nan),
+                    "length_mean": np.where(ended > 0, (self.partial_length + last + 1) / ended, np.nan),
+                    "wall_s": wall,
+                }
+            )
+        self.partial_return = np.where(ended > 0, totals[-1] - before_last, self.partial_return + totals[-1])
+        self.partial_length = np.where(ended > 0, n_steps - 1 - last, self.partial_length + n_steps)
 
     def check_finite(self, step: int, *arrays: np.ndarray, seeds: list[int]) -> None:
         """Mark runs whose parameters stopped being finite (they keep their NaN/inf; others are unaffected)."""
@@ -396,7 +442,7 @@ class _Log:
             )
 
     def results(self, probe_names, wall_total: float) -> list[RunResult]:
-        """One RunResult per run: episodes, the ``trace`` table and summary scalars."""
+        """One RunResult per run: the ``trace`` and ``behaviour`` tables and summary scalars."""
         steps = np.array([snap["env_steps"] for snap in self.snapshots])
         columns = [name for name in self.snapshots[0] if name != "env_steps"]
         tail = steps >= steps[-1] - TAIL_FRACTION * steps[-1]
@@ -417,15 +463,16 @@ class _Log:
                     values = rows[name].to_numpy()
                     scalars[f"final_{name}_{state}"] = float(values[-1])
                     scalars[f"tail_{name}_{state}"] = float(values[tail].mean())
-            episodes = episodes_frame(
-                *(
-                    np.concatenate(parts[r] or [np.zeros(0)])
-                    for parts in (self.returns, self.lengths, self.walls)
-                )
+            behaviour = pd.DataFrame(
+                {
+                    name: [
+                        block[name] if np.ndim(block[name]) == 0 else block[name][r] for block in self.blocks
+                    ]
+                    for name in ("env_steps", "episodes", "return_mean", "length_mean", "wall_s")
+                }
             )
-            results.append(
-                RunResult(episodes=episodes, tables={"trace": trace.reset_index(drop=True)}, scalars=scalars)
-            )
+            tables = {"trace": trace.reset_index(drop=True), "behaviour": behaviour}
+            results.append(RunResult(episodes=episodes_frame([], [], []), tables=tables, scalars=scalars))
         return results
 
 
@@ -480,7 +527,7 @@ def train_actor_critic(
                         phi[t], action[t], reward[t], phi_next[t], td_phi[t], keep[t], interest[t], inv_b[t]
                     )
             steps = done_steps + len(block.obs)
-            log.episodes(block.reward, block.terminated | block.truncated, time.perf_counter() - start)
+            log.episodes(block.reward, block.terminated | block.truncated, steps, time.perf_counter() - start)
             log.check_finite(steps, learner.w, learner.theta, seeds=seeds)
             snapshot(steps)
     return log.results(env.probe_names, time.perf_counter() - start)
@@ -529,24 +576,60 @@ class _LinearActorCriticConfig:
 
     def run_many(self, seeds: list[int], progress: bool = False) -> list[RunResult]:
         """Train one run per seed, all in lockstep; equal to ``[self.run(s) for s in seeds]``."""
-        seeds = check_seeds(seeds)
-        env = make_tabular_env(self.env_id, self.gamma, len(seeds), self.behaviour, self.features)
-        learner = LinearOffPolicyActorCritic(
-            LinearSoftmaxPolicy(env.action_space.n, env.n_features),
-            len(seeds),
-            env.n_features,
-            gamma=self.gamma,
-            alpha=self.alpha,
-            beta=self.beta,
-            critic=self.critic,
-            alpha_h=self.alpha if self.alpha_h is None else self.alpha_h,
-            **self._learner_options(),
-        )
-        return train_actor_critic(env, learner, self.total_timesteps, self.trace_every, seeds, progress)
+        return self.train_batch([self] * len(seeds), seeds, progress)
 
     def run(self, seed: int, progress: bool = False) -> RunResult:
         """Train one run from scratch."""
         return self.run_many([seed], progress)[0]
+
+    @staticmethod
+    def run_group(
+        pairs: list[tuple[_LinearActorCriticConfig, int]], progress: bool = False
+    ) -> list[RunResult]:
+        """Train many ``(config, seed)`` pairs of one config class, a lockstep batch per :func:`batch_key`
+        (configs differing only in :data:`PER_RUN_FIELDS`, e.g. a lambda or step-size grid, share one batch);
+        the results, in the order of ``pairs``, equal ``[c.run(s) for c, s in pairs]`` number for number."""
+        return train_in_batches(
+            pairs,
+            PER_RUN_FIELDS,
+            _LinearActorCriticConfig,
+            lambda cs, ss: cs[0].train_batch(cs, ss, progress),
+        )
+
+    def train_batch(
+        self, configs: list[_LinearActorCriticConfig], seeds: list[int], progress: bool = False
+    ) -> list[RunResult]:
+        """One lockstep batch: run r is ``configs[r]`` (each of this config's :func:`batch_key`, which supplies
+        the env and budget) with ``seeds[r]``, its own lambdas and step sizes."""
+        seeds = check_seeds(seeds)
+        if len(configs) != len(seeds) or any(
+            batch_key(c, PER_RUN_FIELDS) != batch_key(self, PER_RUN_FIELDS) for c in configs
+        ):
+            raise ValueError(
+                f"{type(self).__name__}.train_batch: configs must hold one config per seed ({len(seeds)}), each "
+                f"differing from this one at most in {PER_RUN_FIELDS}; got {len(configs)} configs"
+            )
+        env = make_tabular_env(self.env_id, self.gamma, len(seeds), self.behaviour, self.features)
+        policy = LinearSoftmaxPolicy(env.action_space.n, env.n_features)
+        options = [c._learner_options() for c in configs]
+        per_run = {
+            "lam_critic": np.array([o["lam_critic"] for o in options]),
+            "lam_actor": np.array([o["lam_actor"] for o in options]),
+            "alpha": np.array([c.alpha for c in configs])[:, None],
+            "alpha_h": np.array([c.alpha if c.alpha_h is None else c.alpha_h for c in configs])[:, None],
+            "beta": np.array([c.beta for c in configs]).reshape(-1, *(1,) * len(policy.param_shape)),
+        }
+        learner = LinearOffPolicyActorCritic(
+            policy,
+            len(seeds),
+            env.n_features,
+            gamma=self.gamma,
+            critic=self.critic,
+            emphatic=options[0]["emphatic"],
+            interest=options[0]["interest"],
+            **per_run,
+        )
+        return train_actor_critic(env, learner, self.total_timesteps, self.trace_every, seeds, progress)
 
 
 @dataclass(frozen=True)
@@ -678,7 +761,7 @@ class QLearningConfig:
                     w[rows, action] += (self.alpha * (target - q[rows, action]))[:, None] * phi
                     rewards[t], dones[t] = reward, terminated | truncated
                 steps = done_steps + n_steps
-                log.episodes(rewards, dones, time.perf_counter() - start)
+                log.episodes(rewards, dones, steps, time.perf_counter() - start)
                 log.check_finite(steps, w, seeds=seeds)
                 snapshot(steps)
         return log.results(env.probe_names, time.perf_counter() - start)
