@@ -268,3 +268,22 @@ def test_sigint_stops_a_pool_sweep_cleanly_and_keeps_finished_runs(tmp_path, sen
     config = CountingConfig(log=str(log), sleep_s=0.5)
     stored_seeds = {seed for seed in range(40) if ResultStore(store_root).get(config, seed) is not None}
     assert len(stored_seeds) == kept and stored_seeds <= {int(seed) for seed in calls(log)}
+
+
+def test_workers_start_with_one_blas_thread_and_the_parent_keeps_its_environment(tmp_path, monkeypatch):
+    """Parallelism comes from the workers: each must start with one BLAS thread (numpy reads the variable when
+    it loads, before any initializer runs). Asked of OpenBLAS itself in the worker; a user's own setting is kept."""
+    from toy_configs import ThreadsConfig
+
+    for name in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+        monkeypatch.delenv(name, raising=False)
+    sweep = run_sweep(
+        {"t": ThreadsConfig()}, [0, 1], store=ResultStore(tmp_path / "s"), workers=2, progress=False
+    )
+    assert sweep.scalars["blas_threads"].tolist() == [1.0, 1.0]
+    assert "OPENBLAS_NUM_THREADS" not in os.environ  # the sweep's own environment is left as it was
+    monkeypatch.setenv("OPENBLAS_NUM_THREADS", "2")
+    sweep = run_sweep(
+        {"t": ThreadsConfig()}, [2, 3], store=ResultStore(tmp_path / "s"), workers=2, progress=False
+    )
+    assert sweep.scalars["blas_threads"].tolist() == [2.0, 2.0]

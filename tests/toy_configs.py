@@ -105,3 +105,34 @@ def start_slow_sweep(
         assert time.monotonic() < deadline, f"the sweep stored nothing within {timeout_s:g} s"
         time.sleep(0.05)
     return proc
+
+
+def blas_threads() -> int:
+    """How many threads this process's numpy OpenBLAS uses, asked of the library itself."""
+    import ctypes
+
+    import numpy  # noqa: F401  (loads its OpenBLAS)
+
+    with open("/proc/self/maps") as maps:
+        library = next(line.split()[-1] for line in maps if "openblas" in line.split()[-1])
+    lib = ctypes.CDLL(library)
+    getter = next(
+        getattr(lib, name)
+        for name in (
+            "scipy_openblas_get_num_threads64_",
+            "openblas_get_num_threads64_",
+            "openblas_get_num_threads",
+        )
+        if hasattr(lib, name)
+    )
+    return int(getter())
+
+
+@dataclass(frozen=True)
+class ThreadsConfig:
+    """Reports the BLAS threads of the process that trains it (a scalar), to test the workers' set-up."""
+
+    def run(self, seed: int) -> RunResult:
+        result = _random_run(seed, 1)
+        result.scalars["blas_threads"] = float(blas_threads())
+        return result

@@ -148,7 +148,26 @@ def _init_worker() -> None:
     import torch
 
     torch.set_num_threads(1)
-    os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+
+#: Thread-count variables of the numerical libraries (numpy's OpenBLAS, OpenMP, MKL). They are read once, when a
+#: library loads, so a worker must start with them: set in its initializer, numpy has already started its BLAS
+#: threads. One BLAS thread per worker, because parallelism comes from the workers; a second one per worker was
+#: measured taking 40% of each worker's CPU on 2 cores (2026-12-20, gdb: ``blas_thread_server``).
+THREAD_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
+
+
+@contextmanager
+def _single_threaded_children() -> Iterator[None]:
+    """Processes started inside inherit ``THREAD_VARIABLES`` = 1, unless the user has set any of them (then the
+    user's threading is kept as it is)."""
+    unset = [] if any(name in os.environ for name in THREAD_VARIABLES) else list(THREAD_VARIABLES)
+    os.environ.update(dict.fromkeys(unset, "1"))
+    try:
+        yield
+    finally:
+        for name in unset:
+            os.environ.pop(name, None)
 
 
 def _init_pool_worker(parent: int) -> None:
@@ -272,7 +291,8 @@ def _sigint_blocked() -> Iterator[None]:
 
 
 class _ProcessPool(ProcessPoolExecutor):
-    """The default backend: spawned single-threaded workers that die with the sweep and stop at once on error."""
+    """The default backend: spawned single-threaded workers (one torch and one BLAS thread) that die with the
+    sweep and stop at once on error."""
 
     def __init__(self, workers: int) -> None:
         super().__init__(
@@ -283,7 +303,7 @@ class _ProcessPool(ProcessPoolExecutor):
         )
 
     def submit(self, fn, /, *args, **kwargs):
-        with _sigint_blocked():  # submit spawns the workers
+        with _sigint_blocked(), _single_threaded_children():  # submit spawns the workers
             return super().submit(fn, *args, **kwargs)
 
     def stop_now(self) -> None:
@@ -345,7 +365,7 @@ def _dask_executor(scheduler: str) -> Iterator[tuple[Executor, int]]:
     local = _LOCAL.fullmatch(scheduler)
     with ExitStack() as stack:
         if local:
-            with _sigint_ignored():
+            with _sigint_ignored(), _single_threaded_children():
                 cluster = LocalCluster(
                     n_workers=int(local.group(1)),
                     threads_per_worker=1,
