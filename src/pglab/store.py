@@ -24,7 +24,6 @@ import hashlib
 import io
 import json
 import os
-import shutil
 import tempfile
 import warnings
 import zlib
@@ -308,8 +307,6 @@ class ResultStore:
             target = self.archive / path.relative_to(self.root)
             if target.is_file():
                 continue
-            target.parent.mkdir(parents=True, exist_ok=True)
-            shutil.copyfile(path, target)
-            os.chmod(target, FILE_MODE)
+            _write_atomically(target, path.read_bytes())  # a copy cut short leaves no partial file
             written.append(target)
         return written
