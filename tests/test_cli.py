@@ -320,21 +320,28 @@ def test_every_argument_has_a_help_text():
 
 
 def test_show_piped_into_a_reader_that_leaves_early_ends_quietly(env, tmp_path):
-    """`pglab show | head -1`: the closed pipe ends the command with status 141 and no traceback."""
+    """`pglab show | head -1`: the closed pipe ends the command with status 141 and no traceback.
+
+    The reader's end is closed before the command starts, so every write meets a closed pipe (a reader that
+    reads one line first races the writer: a short listing fits in the pipe buffer and is written whole).
+    """
     log = tmp_path / "log"
     for seed in range(3):
         assert pglab_cli("run", TOY, "--set", f"log={log}", "--seed", str(seed), env=env).returncode == 0
-    show = subprocess.Popen(
-        [sys.executable, "-m", "pglab", "show", "CountingConfig"],
-        env=env,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-    )
-    show.stdout.readline()
-    show.stdout.close()  # the reader leaves after one line, before the rest is written
-    _, stderr = show.communicate(timeout=120)
-    assert show.returncode == 141, stderr.decode()
-    assert stderr.decode() == ""
+    read_end, write_end = os.pipe()
+    os.close(read_end)  # the reader has left
+    try:
+        show = subprocess.run(
+            [sys.executable, "-m", "pglab", "show", "CountingConfig"],
+            env=env,
+            stdout=write_end,
+            stderr=subprocess.PIPE,
+            timeout=120,
+        )
+    finally:
+        os.close(write_end)
+    assert show.returncode == 141, show.stderr.decode()
+    assert show.stderr.decode() == ""
 
 
 def test_archive_carries_a_run_to_a_fresh_store_and_rejects_a_bad_time(env, tmp_path):

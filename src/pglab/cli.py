@@ -503,7 +503,9 @@ def main(argv: Sequence[str] | None = None) -> int:
 
             with _user_input():
                 args.scale = current_scale()
-        return args.handler(args)
+        status = args.handler(args)
+        sys.stdout.flush()  # inside the try, so a reader that already left is handled below, not at exit
+        return status
     except (UserError, StoreError) as err:
         print(f"pglab: error: {' '.join(str(err).split())}", file=sys.stderr)
         return 2
