@@ -19,22 +19,19 @@ def project_root() -> Path:
     return Path.cwd().resolve()
 
 
-def _folder_from_env(variable: str, default: str) -> Path:
-    """The folder ``$variable`` names, or ``<root>/<default>``; an empty value is refused rather than read as the
-    working directory."""
-    value = os.environ.get(variable)
+def results_root() -> Path:
+    """The results store's folder: ``PGLAB_RESULTS`` or ``<root>/results``.
+
+    An empty ``PGLAB_RESULTS`` is refused rather than read as the working directory.
+    """
+    value = os.environ.get("PGLAB_RESULTS")
     if value is None:
-        return (project_root() / default).resolve()
+        return (project_root() / "results").resolve()
     if not value.strip():
         raise ValueError(
-            f"{variable} must be a folder path, got {value!r}; unset it to use {project_root() / default}"
+            f"PGLAB_RESULTS must be a folder path, got {value!r}; unset it to use {project_root() / 'results'}"
         )
     return Path(value).resolve()
-
-
-def results_root() -> Path:
-    """The results store's folder: ``PGLAB_RESULTS`` or ``<root>/results``."""
-    return _folder_from_env("PGLAB_RESULTS", "results")
 
 
 def archive_root() -> Path:
@@ -43,7 +40,14 @@ def archive_root() -> Path:
     It holds stored runs in the results store's layout, committed to git, so that runs too long for one
     session (paper scale) survive a fresh clone; :class:`pglab.store.ResultStore` reads it after its own folder.
     """
-    return _folder_from_env("PGLAB_ARCHIVE", "archive")
+    value = os.environ.get("PGLAB_ARCHIVE")
+    if value is None:
+        return (project_root() / "archive").resolve()
+    if not value.strip():
+        raise ValueError(
+            f"PGLAB_ARCHIVE must be a folder path, got {value!r}; unset it to use {project_root() / 'archive'}"
+        )
+    return Path(value).resolve()
 
 
 def build_root() -> Path:
