@@ -344,6 +344,22 @@ def test_show_piped_into_a_reader_that_leaves_early_ends_quietly(env, tmp_path):
     assert show.stderr.decode() == ""
 
 
+def test_archive_names_and_prunes_the_runs_this_code_cannot_reach(env, tmp_path):
+    log = tmp_path / "log"
+    assert pglab_cli("run", TOY, "--set", f"log={log}", "--seed", "4", env=env).returncode == 0
+    assert pglab_cli("archive", env=env).returncode == 0
+    (archived,) = Path(env["PGLAB_ARCHIVE"]).glob("*/*.json.gz")
+    document = json.loads(gzip.decompress(archived.read_bytes()))
+    document["meta"]["fields"]["log"] += "-as-an-older-config"  # the key on file is no longer this config's
+    archived.write_bytes(gzip.compress(json.dumps(document).encode()))
+    warned = pglab_cli("archive", env=env)
+    assert warned.returncode == 0 and "1 archived run(s) cannot be reached" in warned.stdout, warned.stdout
+    assert archived.is_file()
+    pruned = pglab_cli("archive", "--prune", env=env)
+    assert pruned.returncode == 0 and "removed 1 archived run(s)" in pruned.stdout, pruned.stdout
+    assert not archived.exists()
+
+
 def test_archive_carries_a_run_to_a_fresh_store_and_rejects_a_bad_time(env, tmp_path):
     log = tmp_path / "log"
     assert pglab_cli("run", TOY, "--set", f"log={log}", "--seed", "4", env=env).returncode == 0

@@ -219,6 +219,37 @@ def test_archived_runs_are_keyed_like_stored_ones_and_selected_by_class_and_time
         ResultStore(tmp_path / "bare").archive_runs()
 
 
+def test_unreachable_archived_runs_are_the_ones_whose_key_the_code_no_longer_computes(tmp_path, monkeypatch):
+    """An archived run is reachable iff :func:`run_key` of its stored config and seed is its file's key: a
+    change to a module it imports, or to a keyed library's version, strands it."""
+    config = CountingConfig(log=str(tmp_path / "log"))
+    store = ResultStore(tmp_path / "store", archive=tmp_path / "archive")
+    for seed in (0, 1):
+        store.put(config, seed, config.run(seed), wall_s=0.0)
+    archived = store.archive_runs()
+    assert store.unreachable_archived() == []
+    monkeypatch.setattr(store_module, "code_hash", lambda module: "changed-code")
+    assert store.unreachable_archived() == sorted(archived)
+    monkeypatch.undo()
+    monkeypatch.setattr(
+        store_module, "package_versions", lambda: {name: "9.9" for name in store_module.KEYED_PACKAGES}
+    )
+    assert store.unreachable_archived() == sorted(archived)
+    assert ResultStore(tmp_path / "bare").unreachable_archived() == []  # no archive, nothing stranded
+
+
+def test_every_run_in_the_committed_archive_is_reachable_by_this_code():
+    """`archive/` is committed so paper builds span sessions; a change to a module its runs import re-keys them
+    (this happened once: a refactor of paths.py stranded 240 corridor runs). Revert the change, or retrain and
+    `pglab archive --prune`."""
+    from pglab.paths import project_root
+
+    committed = ResultStore(tempfile.mkdtemp(), archive=project_root() / "archive")
+    assert len(list(committed.archive.glob("*/*.json.gz"))) > 0
+    unreachable = committed.unreachable_archived()
+    assert unreachable == [], f"{len(unreachable)} archived runs are unreachable, e.g. {unreachable[0]}"
+
+
 def test_corrupt_archived_run_is_recomputed_but_left_for_git_to_restore(tmp_path):
     config = CountingConfig(log=str(tmp_path / "log"))
     store = ResultStore(tmp_path / "store", archive=tmp_path / "archive")

@@ -396,6 +396,19 @@ def _cmd_archive(args: argparse.Namespace) -> int:
         f"archived {len(written)} {runs} ({megabytes:.1f} MB) from {store.root} into {store.archive}"
         + (f"; commit them: git add {store.archive}" if written else "")
     )
+    unreachable = store.unreachable_archived()
+    if unreachable and args.prune:
+        for path in unreachable:
+            path.unlink()
+        print(
+            f"removed {len(unreachable)} archived run(s) this code cannot reach; commit: git add -A {store.archive}"
+        )
+    elif unreachable:
+        print(
+            f"{len(unreachable)} archived run(s) cannot be reached by this code (a module they import or a "
+            f"library version changed since they were trained; first: {unreachable[0]}); "
+            "`pglab archive --prune` removes them"
+        )
     return 0
 
 
@@ -477,6 +490,11 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         metavar="TIME",
         help="only runs finished at or after this ISO date or time (UTC unless it names a zone)",
+    )
+    archive.add_argument(
+        "--prune",
+        action="store_true",
+        help="remove the archived runs this code cannot reach (trained by code or library versions since changed)",
     )
     archive.set_defaults(handler=_cmd_archive)
 

@@ -56,10 +56,15 @@ def run_key(config: Any, seed: int) -> str:
     """The content hash that names a stored run."""
     if not isinstance(seed, int) or isinstance(seed, bool) or seed < 0:
         raise ValueError(f"seed must be a non-negative int, got {seed!r}")
+    return _key(config_dict(config), seed, type(config).__module__)
+
+
+def _key(config: dict[str, Any], seed: int, module: str) -> str:
+    """:func:`run_key` of a config given as :func:`~pglab.experiment.config_dict` data, defined in ``module``."""
     identity = {
-        "config": config_dict(config),
+        "config": config,
         "seed": seed,
-        "code": code_hash(type(config).__module__),
+        "code": code_hash(module),
         "versions": {name: package_versions()[name] for name in KEYED_PACKAGES},
         "format": FORMAT_VERSION,
     }
@@ -294,6 +299,23 @@ class ResultStore:
                 yield path, self._read(path)[0]
             except CorruptResult:
                 yield path, None
+
+    def unreachable_archived(self) -> list[Path]:
+        """The archived runs this code can never read: the key it computes for their config and seed is not
+        theirs, because a module they import (:func:`~pglab.provenance.code_hash`) or a keyed library version
+        changed since they were trained. Corrupt files are left out (``get`` reports them; git restores them)."""
+        if self.archive is None:
+            return []
+        unreachable = []
+        for path in sorted(self.archive.glob("*/*.json.gz")):
+            try:
+                meta = self._read(path)[0]
+            except CorruptResult:
+                continue
+            config = {"class": meta["class"], "fields": meta["fields"]}
+            if _key(config, meta["seed"], meta["class"].rpartition(".")[0]) != meta["key"]:
+                unreachable.append(path)
+        return unreachable
 
     def archive_runs(self, config_class: str | None = None, since: datetime | None = None) -> list[Path]:
         """Copy the store's runs (optionally of one config class, finished at or after ``since``) into the
