@@ -358,6 +358,8 @@ def test_archive_names_and_prunes_the_runs_this_code_cannot_reach(env, tmp_path)
     pruned = pglab_cli("archive", "--prune", env=env)
     assert pruned.returncode == 0 and "removed 1 archived run(s)" in pruned.stdout, pruned.stdout
     assert not archived.exists()
+    mixed = pglab_cli("archive", "--prune", "--since", "2000-01-01", env=env)
+    assert mixed.returncode == 2 and mixed.stderr.count("\n") == 1 and "copies nothing" in mixed.stderr
 
 
 def test_archive_carries_a_run_to_a_fresh_store_and_rejects_a_bad_time(env, tmp_path):

@@ -387,6 +387,18 @@ def _cmd_show(args: argparse.Namespace) -> int:
 
 def _cmd_archive(args: argparse.Namespace) -> int:
     store = _store(writable=False)
+    if args.prune:
+        if args.config_class or args.since:
+            raise UserError(
+                "pglab archive --prune removes stranded runs and copies nothing: drop the class and --since"
+            )
+        removed = store.unreachable_archived()
+        for path in removed:
+            path.unlink()
+        print(
+            f"removed {len(removed)} archived run(s) this code cannot reach; commit: git add -A {store.archive}"
+        )
+        return 0
     config_class = args.config_class.rpartition(":")[2] if args.config_class else None
     with _user_input():
         written = store.archive_runs(config_class, since=args.since)
@@ -397,13 +409,7 @@ def _cmd_archive(args: argparse.Namespace) -> int:
         + (f"; commit them: git add {store.archive}" if written else "")
     )
     unreachable = store.unreachable_archived()
-    if unreachable and args.prune:
-        for path in unreachable:
-            path.unlink()
-        print(
-            f"removed {len(unreachable)} archived run(s) this code cannot reach; commit: git add -A {store.archive}"
-        )
-    elif unreachable:
+    if unreachable:
         print(
             f"{len(unreachable)} archived run(s) cannot be reached by this code (a module they import or a "
             f"library version changed since they were trained; first: {unreachable[0]}); "
@@ -494,7 +500,7 @@ def build_parser() -> argparse.ArgumentParser:
     archive.add_argument(
         "--prune",
         action="store_true",
-        help="remove the archived runs this code cannot reach (trained by code or library versions since changed)",
+        help="only remove the archived runs this code cannot reach (trained by code or library versions since changed); copies nothing",
     )
     archive.set_defaults(handler=_cmd_archive)
 
