@@ -238,13 +238,13 @@ def test_unreachable_archived_runs_are_the_ones_whose_key_the_code_no_longer_com
     assert ResultStore(tmp_path / "bare").unreachable_archived() == []  # no archive, nothing stranded
 
 
-def test_every_run_in_the_committed_archive_is_reachable_by_this_code():
+def test_every_run_in_the_committed_archive_is_reachable_by_this_code(tmp_path):
     """`archive/` is committed so paper builds span sessions; a change to a module its runs import re-keys them
     (this happened once: a refactor of paths.py stranded 240 corridor runs). Revert the change, or retrain and
     `pglab archive --prune`."""
     from pglab.paths import project_root
 
-    committed = ResultStore(tempfile.mkdtemp(), archive=project_root() / "archive")
+    committed = ResultStore(tmp_path, archive=project_root() / "archive")
     assert len(list(committed.archive.glob("*/*.json.gz"))) > 0
     unreachable = committed.unreachable_archived()
     assert unreachable == [], f"{len(unreachable)} archived runs are unreachable, e.g. {unreachable[0]}"
