@@ -17,7 +17,7 @@ from toy_configs import BatchedCountingConfig, CountingConfig, FailingConfig, ca
 from pglab.algos.reinforce import seed_002_variants
 from pglab.provenance import code_hash
 from pglab.store import ResultStore, StoreError, run_key
-from pglab.sweep import _plan, run_sweep
+from pglab.sweep import THREAD_VARIABLES, _plan, run_sweep
 
 
 def test_sweep_trains_once_then_reuses(tmp_path):
@@ -275,7 +275,7 @@ def test_workers_start_with_one_blas_thread_and_the_parent_keeps_its_environment
     it loads, before any initializer runs). Asked of OpenBLAS itself in the worker; a user's own setting is kept."""
     from toy_configs import ThreadsConfig
 
-    for name in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    for name in THREAD_VARIABLES:
         monkeypatch.delenv(name, raising=False)
     sweep = run_sweep(
         {"t": ThreadsConfig()}, [0, 1], store=ResultStore(tmp_path / "s"), workers=2, progress=False
