@@ -61,6 +61,9 @@ MC_BETAS = scaled(smoke=MC_GRID[2:4], default=MC_GRID[:5], paper=MC_GRID[:5])  #
 TUNING_RUNS = scaled(smoke=1, default=3, paper=5)  # runs per grid cell, seeds 10,000 on
 PENDULUM_EPISODES = scaled(smoke=4, default=2_000, paper=2_000)  # 200-step behaviour episodes per run
 PENDULUM_EVAL_EVERY = scaled(smoke=2, default=100, paper=100)
+CONTROL_MAX_GROUP = scaled(smoke=150, default=150, paper=15)  # Mountain Car / Pendulum runs per sweep task: a
+# task is stored when it ends, so paper-scale tasks of 15 runs keep finished work if a long build stops (the
+# price: a lockstep batch of 10 Mountain Car runs took 1.45x the time per run of a batch of 40)
 LAMBDA_GRID = scaled(
     smoke=(0.0, 0.5, 0.8, 0.9, 0.95, 1.0),
     default=tuple(i / 20 for i in range(21)),
@@ -466,7 +469,9 @@ display(imani_table.round(4))
 mc_configs = figure5_configs(episodes=MC_EPISODES, eval_every=MC_EVAL_EVERY)
 OLD_GAC, TUNED_GAC = "GAC(λ=0.9), step sizes from seeds 0–1", "GAC(λ=0.9), step sizes from seeds 10,000+"
 mc_configs[OLD_GAC] = mc_configs.pop("GAC(λ=0.9)")  # same config (same stored runs), clearer label
-mc_sweep = run_sweep(mc_configs, CONTROL_SEEDS, workers=WORKERS, desc="Mountain Car")
+mc_sweep = run_sweep(
+    mc_configs, CONTROL_SEEDS, workers=WORKERS, max_group=CONTROL_MAX_GROUP, desc="Mountain Car"
+)
 nb.record_runs("F5 Mountain Car", mc_sweep)
 
 # %% [markdown]
@@ -482,7 +487,13 @@ from pglab.analysis.gac_offpolicy_000 import best_cell, grid_heatmap, grid_table
 
 TUNING_SEEDS = list(range(10_000, 10_000 + TUNING_RUNS))  # disjoint from every evaluation seed (100 on)
 grid_configs = step_size_grid(mc_configs[OLD_GAC], MC_ALPHAS, MC_BETAS)
-grid_sweep = run_sweep(grid_configs, TUNING_SEEDS, workers=WORKERS, desc="Mountain Car GAC(0.9) grid")
+grid_sweep = run_sweep(
+    grid_configs,
+    TUNING_SEEDS,
+    workers=WORKERS,
+    max_group=CONTROL_MAX_GROUP,
+    desc="Mountain Car GAC(0.9) grid",
+)
 nb.record_runs("F5b Mountain Car GAC(0.9) step-size grid (tuning seeds)", grid_sweep)
 EVAL_CAP = mc_configs[OLD_GAC].eval_max_steps
 grid_runs = tail_means(grid_sweep.table("eval"), "eval_steps_to_goal", "behaviour_episode").fillna(EVAL_CAP)
@@ -505,7 +516,13 @@ runner_up = grid.sort_values("median").iloc[1]  # for the prose: how close the c
 print("chosen cell:", chosen, "| runner-up:", runner_up["variant"], runner_up["median"])
 
 # %%
-tuned_sweep = run_sweep({TUNED_GAC: grid_configs[chosen]}, CONTROL_SEEDS, workers=WORKERS, desc="MC tuned")
+tuned_sweep = run_sweep(
+    {TUNED_GAC: grid_configs[chosen]},
+    CONTROL_SEEDS,
+    workers=WORKERS,
+    max_group=CONTROL_MAX_GROUP,
+    desc="MC tuned",
+)
 nb.record_runs("F5 Mountain Car, GAC(0.9) at the grid's chosen step sizes", tuned_sweep)
 mc_eval = pd.concat([mc_sweep.table("eval"), tuned_sweep.table("eval")], ignore_index=True)
 learning_curve(
@@ -546,14 +563,20 @@ display(mc_table.round(3))
 
 # %%
 pendulum_configs = figure6_configs(episodes=PENDULUM_EPISODES, eval_every=PENDULUM_EVAL_EVERY)
-pendulum_sweep = run_sweep(pendulum_configs, CONTROL_SEEDS, workers=WORKERS, desc="Pendulum")
+pendulum_sweep = run_sweep(
+    pendulum_configs, CONTROL_SEEDS, workers=WORKERS, max_group=CONTROL_MAX_GROUP, desc="Pendulum"
+)
 nb.record_runs("F6 Pendulum", pendulum_sweep)
 tuning_failures = {
     "GAC(λ=0.9), failed in tuning": replace(pendulum_configs["GAC(λ=0.5)"], lam=0.9),
     "Off-PAC γ=0.99, failed in tuning": replace(pendulum_configs["Off-PAC"], gamma=0.99),
 }
 failed_sweep = run_sweep(
-    tuning_failures, CONTROL_SEEDS[:FAILED_RUNS], workers=WORKERS, desc="Pendulum, failed"
+    tuning_failures,
+    CONTROL_SEEDS[:FAILED_RUNS],
+    workers=WORKERS,
+    max_group=CONTROL_MAX_GROUP,
+    desc="Pendulum, failed",
 )
 nb.record_runs("F6 Pendulum, variants that failed in tuning", failed_sweep)
 
