@@ -336,7 +336,7 @@ variants = {
     "learned V(s)": replace(base, baseline="learned"),
 }
 start = time.perf_counter()
-task1 = run_sweep(variants, seeds=range(N_RUNS), workers=WORKERS, progress=False)
+task1 = run_sweep(variants, seeds=range(N_RUNS), workers=WORKERS)
 print(f"Task 1: {len(task1.runs)} runs ({task1.trained} trained now) in {time.perf_counter() - start:.0f} s")
 learning_curve(
     task1.episodes,
@@ -734,7 +734,7 @@ discrete = {
     "learned V(s)": replace(discrete_base, baseline="learned"),
 }
 start = time.perf_counter()
-q3 = run_sweep(discrete, seeds=range(DISCRETE_RUNS), workers=WORKERS, progress=False)
+q3 = run_sweep(discrete, seeds=range(DISCRETE_RUNS), workers=WORKERS)
 print(f"Q3: {len(q3.runs)} runs ({q3.trained} trained now) in {time.perf_counter() - start:.0f} s")
 learning_curve(
     q3.episodes,
@@ -791,7 +791,6 @@ ppo = run_sweep(
     {"SB3 PPO": SB3PPOConfig(total_timesteps=PPO_STEPS, test_episodes=PPO_TEST_EPISODES)},
     seeds=range(PPO_RUNS),
     workers=WORKERS,
-    progress=False,
 )
 print(f"Task 4: {len(ppo.runs)} runs ({ppo.trained} trained now) in {time.perf_counter() - start:.0f} s")
 comparison = pd.concat(

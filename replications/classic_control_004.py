@@ -195,14 +195,11 @@ claims_table(CLAIM_SPECS)
 t0 = time.perf_counter()
 classic = {env: budget for env, budget in BUDGETS.items() if env != "LunarLander"}
 sweeps = {
-    "seed 004": run_sweep(
-        sweep_configs(classic, TEST_EPISODES), range(RUNS), workers=WORKERS, progress=False
-    ),
+    "seed 004": run_sweep(sweep_configs(classic, TEST_EPISODES), range(RUNS), workers=WORKERS),
     "seed 004 LunarLander": run_sweep(
         sweep_configs({"LunarLander": BUDGETS["LunarLander"]}, TEST_EPISODES),
         range(LUNAR_RUNS),
         workers=WORKERS,
-        progress=False,
     ),
 }
 for label, sweep in sweeps.items():
@@ -306,7 +303,7 @@ summary
 lunar_budget = SEED_004_BUDGETS["LunarLander"]
 probe_config = replace(seed_004_configs("LunarLander", lunar_budget, 1)[REINFORCE], episodes=PROBE_EPISODES)
 probe_seeds = range(10_000, 10_000 + LUNAR_RUNS)
-probe = run_sweep({"LunarLander | REINFORCE probe": probe_config}, probe_seeds, workers=1, progress=False)
+probe = run_sweep({"LunarLander | REINFORCE probe": probe_config}, probe_seeds, workers=1)
 nb.record_runs("REINFORCE LunarLander probe", probe)
 steps_per_episode = float(episodes.loc[episodes["variant"] == lunar(ACTOR_CRITIC), "length"].mean())
 run_s = projected_train_seconds(probe.episodes, lunar_budget.reinforce_episodes, steps_per_episode)

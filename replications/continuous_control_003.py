@@ -465,11 +465,11 @@ variants = {  # the longest runs first, so the two workers finish together
     "DDPG": ddpg,
     "NAF": NAFConfig(**off_common),
 }
-sweep = run_sweep(variants, seeds=range(SEEDS), workers=WORKERS, progress=False, desc="continuous control")
+sweep = run_sweep(variants, seeds=range(SEEDS), workers=WORKERS, desc="continuous control")
 nb.record_runs("Pendulum-v1, every method", sweep)
 # pglab DDPG vs SB3 DDPG on more seeds (the first SEEDS come from the store)
 pair = {name: variants[name] for name in ("SB3 DDPG", "DDPG")}
-match_sweep = run_sweep(pair, seeds=range(MATCH_SEEDS), workers=WORKERS, progress=False, desc="DDPG vs SB3")
+match_sweep = run_sweep(pair, seeds=range(MATCH_SEEDS), workers=WORKERS, desc="DDPG vs SB3")
 nb.record_runs("Pendulum-v1, pglab DDPG vs SB3 DDPG", match_sweep)
 evals = sweep.table("eval")
 scalars = sweep.scalars
@@ -1109,7 +1109,6 @@ def a3c_tuning(env_id: str) -> str:
         {name: A3CConfig(workers=2, **base, **change) for name, change in A3C_TRIALS.items()},
         seeds=A3C_TUNING_SEEDS,
         workers=1,
-        progress=False,
         desc=f"A3C tuning, {env_id}",
     )
     nb.record_runs(f"{env_id}, A3C tuning (seeds >= 10,000)", tuning)
@@ -1136,7 +1135,7 @@ def a3c_runs(env_id: str, chosen: str) -> tuple[pd.DataFrame, pd.DataFrame]:
         A3C_1: A3CConfig(workers=1, **base, **change),
         A2C: SB3A2CConfig(**base, **change),
     }
-    sweep = run_sweep(arms, seeds=range(A3C_SEEDS), workers=1, progress=False, desc=f"A3C vs A2C, {env_id}")
+    sweep = run_sweep(arms, seeds=range(A3C_SEEDS), workers=1, desc=f"A3C vs A2C, {env_id}")
     nb.record_runs(f"{env_id}, A3C (1 and 2 workers) and SB3 A2C", sweep)
     scalars = sweep.scalars.set_index(["variant", "seed"])
     print(f"trained {sweep.trained} runs now, {len(sweep.runs) - sweep.trained} from the store")

@@ -186,9 +186,7 @@ claims_table(SEED_002_CLAIMS + SEED_001_CLAIMS + STABILITY_CLAIMS)
 
 # %%
 t0 = time.perf_counter()
-reinforce = run_sweep(
-    seed_002_variants(RF_EPISODES), range(RF_RUNS), workers=WORKERS, progress=False, desc="REINFORCE"
-)
+reinforce = run_sweep(seed_002_variants(RF_EPISODES), range(RF_RUNS), workers=WORKERS, desc="REINFORCE")
 print(
     f"REINFORCE: {len(reinforce.runs)} runs, {reinforce.trained} trained now (the rest read from the store)"
 )
@@ -198,7 +196,6 @@ sac = run_sweep(
     {SAC: SB3SACConfig(total_timesteps=SAC_STEPS, test_episodes=TEST_EPISODES)},
     range(SAC_RUNS),
     workers=WORKERS,
-    progress=False,
     desc="SAC",
 )
 nb.record_runs("SAC", sac)
@@ -212,7 +209,6 @@ ppo = run_sweep(
     },
     range(PPO_RUNS),
     workers=WORKERS,
-    progress=False,
     desc="PPO",
 )
 nb.record_runs("PPO", ppo)

@@ -209,7 +209,7 @@ claims_table(CLAIM_SPECS)
 
 # %%
 t0 = time.perf_counter()
-sweep = run_sweep(variants, range(RUNS), workers=WORKERS, progress=False, desc="REINFORCE 001")
+sweep = run_sweep(variants, range(RUNS), workers=WORKERS, desc="REINFORCE 001")
 nb.record_runs("REINFORCE 001", sweep)
 print(f"{len(sweep.runs)} runs, {sweep.trained} trained now, sweep took {time.perf_counter() - t0:.0f} s")
 episodes = sweep.episodes.copy()

@@ -146,7 +146,7 @@ claims_table(CLAIM_SPECS)
 
 # %%
 t0 = time.perf_counter()
-sweep = run_sweep(variants, range(RUNS), workers=WORKERS, progress=False, desc="REINFORCE 002")
+sweep = run_sweep(variants, range(RUNS), workers=WORKERS, desc="REINFORCE 002")
 sweep_wall = time.perf_counter() - t0
 nb.record_runs("REINFORCE 002", sweep)
 episodes = sweep.episodes

@@ -168,7 +168,8 @@ def execute_notebook(
     """Run one notebook in this process (called in a subprocess by :func:`build`).
 
     Each code cell's metadata records the figures it wrote (``pglab.figures``), so the page shows them
-    inline. Progress goes to stderr as :class:`ProgressEcho` lines. Raises SystemExit(1) with a message naming
+    inline. Progress goes to stderr as :class:`ProgressEcho` lines; the stored outputs keep only the final
+    state of each progress bar (nbclient's ``coalesce_streams``). Raises SystemExit(1) with a message naming
     the notebook and the failing cell.
     """
     import jupytext
@@ -208,6 +209,7 @@ def execute_notebook(
         resources={"metadata": {"path": str(path.parent)}},
         on_cell_start=note_start,
         on_cell_executed=record_figures,
+        coalesce_streams=True,  # a cell's stored stderr keeps each tqdm bar's last redraw, not every one
     )
     output.parent.mkdir(parents=True, exist_ok=True)
     try:
