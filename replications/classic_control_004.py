@@ -35,6 +35,10 @@ RUNS = scaled(smoke=1, default=10, paper=10)  # runs per algorithm and env (seed
 # alone (measured ~4,400 run-steps per CPU second in its batched engine x ~1.8M steps a run), over this build's
 # budget of ~1,200 core-s for it.
 LUNAR_RUNS = scaled(smoke=1, default=5, paper=5)
+# LunarLander runs per batched sweep task: a task is stored when it ends, and REINFORCE's paper batch of 3 runs x
+# 30,000 episodes was projected at ~2 h of one core, so paper-scale tasks of at most 2 keep finished work if a long
+# build stops
+LUNAR_MAX_GROUP = scaled(smoke=150, default=150, paper=2)
 BUDGETS = scaled(
     smoke={
         "CartPole": Budget(4, 2, 2_000),
@@ -200,6 +204,7 @@ sweeps = {
         sweep_configs({"LunarLander": BUDGETS["LunarLander"]}, TEST_EPISODES),
         range(LUNAR_RUNS),
         workers=WORKERS,
+        max_group=LUNAR_MAX_GROUP,
     ),
 }
 for label, sweep in sweeps.items():
