@@ -543,9 +543,10 @@ recent(4)
 # standardizing helps a little, constant baselines help more, increasingly with B up to a plateau near 80).
 
 # %% [markdown]
-# Each claim below declares its rule before looking at the numbers: A beats B when the 95% bootstrap interval
-# of mean test return(A) − mean test return(B), over the N_RUNS independent runs of each arm, lies above 0
-# (`pglab.stats.Ordering`); below 0 is "not reproduced", an interval containing 0 is "inconclusive".
+# Each claim below declares its rule before looking at the numbers: A beats B when the 95% interval of mean
+# test return(A) − mean test return(B) (BCa bootstrap ∪ Welch's t), over the N_RUNS independent runs of each
+# arm, lies above 0 (`pglab.stats.Ordering`); below 0 is "not reproduced", an interval containing 0 is
+# "inconclusive".
 
 # %%
 test = summary["test_return"]

@@ -108,7 +108,7 @@ def arm(env: str, algorithm: str) -> str:
 # (1 if it got there, else 0) and **deviation** (mean absolute distance of its moving average from its arm's
 # mean curve: the band width seed 004 calls variance). Times are compared by their medians (defined while
 # more than half the runs solve; failures count as ≥ budget, reference `statistics.md`); the algorithms run
-# in separate processes, so comparisons are unpaired (bootstrap over runs). "About N episodes" in seed 004 is
+# in separate processes, so comparisons are unpaired. "About N episodes" in seed 004 is
 # taken as "median ≤ N", N from its text.
 # Nothing is tuned: every hyperparameter is seed 004's code's (its own grid search is not repeated).
 

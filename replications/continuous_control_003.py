@@ -116,7 +116,7 @@ def reached_label(steps: float) -> float | str:
 # %% [markdown]
 # ## The learning claims, declared before any run
 # The equations of the lecture are `check`s, decided where they are measured. The learning statements are
-# reproductions decided by a rule of `pglab.stats` over runs (95% BCa bootstrap interval), declared here.
+# reproductions decided by a rule of `pglab.stats` over runs (95% interval: BCa bootstrap ∪ t), declared here.
 # Per-run summaries: env steps until an evaluation reaches −200 (runs that never do count as the largest
 # budget, 100k steps, so no arm gains from a short budget), the mean evaluation return over the run (area
 # under the curve) and, for Q-Prop's critic, the mean correlation of Ā with Â over a run's updates. No

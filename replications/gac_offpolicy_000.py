@@ -120,7 +120,7 @@ CONTROL_SEEDS = list(range(SEED0, SEED0 + CONTROL_RUNS))
 # %% [markdown]
 # ## The claims, declared before any run
 # Each empirical statement of the deck is decided by a rule of `pglab.stats` over per-run values (the mean of
-# the last 10% of each run's snapshots or evaluations), with a 95% BCa bootstrap interval over runs. The
+# the last 10% of each run's snapshots or evaluations), with a 95% interval over runs (BCa bootstrap ∪ t). The
 # thresholds and margins come from the deck's own numbers or the task, never from a measurement:
 # "≈ 0.6" is read to the deck's one decimal, [0.55, 0.65]; Mountain Car's is gymnasium's 200-step episode
 # limit; Pendulum's the −200 per 200 steps of rl-zoo's solved band (as in `continuous_control_003`). Exact
@@ -141,7 +141,7 @@ CONTROL_SEEDS = list(range(SEED0, SEED0 + CONTROL_RUNS))
 # not λ = 0: λ = 0 and 0.5 are driven towards p = 1, where the softmax gradient p(1 − p) vanishes and any run
 # looks calm whatever its update noise; λ = 0.8's fixed point (0.64, exact harness) is the nearest to
 # λ = 0.95's (0.60), so the two have almost the same p(1 − p). Rule: Ordering of the mean volatility,
-# GAC(0.95) above GAC(0.8), bootstrap over runs (unpaired). The spread across runs (standard deviation of
+# GAC(0.95) above GAC(0.8), unpaired. The spread across runs (standard deviation of
 # each run's final Pr(right)) and all five λ are shown beside it, not decided: the spread mixes update noise
 # with absorption and with each λ's bias.
 #
@@ -660,7 +660,7 @@ claims.check(
     source="reference §4.2 / §5 (tolerance ±0.01)",
     statement="online run-averages of GAC(λ ∈ {0.5, 0.8, 0.9, 0.95}) and Degris' Off-PAC(0.9) match the exact"
     " expected update's fixed points",
-    expected="for each variant, the 95% CI (BCa bootstrap over runs) of the mean run-average minus its analytic"
+    expected="for each variant, the 95% CI over runs (BCa bootstrap ∪ t) of the mean run-average minus its analytic"
     " fixed point lies inside ±0.01 (reference §5)",
     measured={
         f"{v.replace('λ', 'lam')} CI": d.interval for v, d in zip(online_variants, online, strict=True)
@@ -904,4 +904,4 @@ markdown(
 # and Pendulum, the Imani step sizes, the run counts and all budgets are reconstructions (reference §3.3,
 # §3.7, §7); the paper the deck is probably based on (Maei 2018) could not be read beyond its abstract. The
 # figures show run-medians with quartile bands and the table's last-20% averages (reference §5); the claims
-# use each run's last-10% mean (`pglab.stats.final_performance`) and a 95% BCa bootstrap interval over runs.
+# use each run's last-10% mean (`pglab.stats.final_performance`) and a 95% interval over runs (BCa bootstrap ∪ t).

@@ -92,7 +92,7 @@ SAC_SCALED = f"SAC (SB3) ÷ {SAC_PPO_RATIO:.1f}"
 # time** (training time per run at the seeds' protocols, projected from its measured cost per env step), its
 # mean training return over the **first k episodes** or the first `SAC_STEPS` **env steps** (equal samples),
 # its wall-clock for the first k episodes, or its log10 cost per env step. Different algorithms run in
-# different processes with different random streams, so every comparison is unpaired (bootstrap over runs).
+# different processes with different random streams, so every comparison is unpaired.
 # `ppo_best_compromise` (issue #11: its time criterion was never exercised) is now two orderings that both
 # bite: PPO's reward above every REINFORCE variant's (the cheaper family) and its time below SAC's (the
 # other high-reward algorithm). Nothing is tuned: every hyperparameter is seed 002's Table 1.

@@ -64,8 +64,8 @@ CONSTANT = ["B=20", "B=50", "B=80"]
 # Each claim is decided on one number per run: its **final return** (`pglab.stats.final_performance`: mean
 # training return over the last 10% of its episodes) or its **test return** (mean of 100 deterministic
 # episodes after training). All variants train in one batched engine on the same seeds, each seed driving the
-# same env stream in every variant, so comparisons between variants are **paired by seed** (95% BCa bootstrap
-# of the per-seed differences). "Solved" is the env's `reward_threshold` 475 (`pglab/ContinuousCartPole-v0`
+# same env stream in every variant, so comparisons between variants are **paired by seed** (95% interval of
+# the per-seed differences, BCa bootstrap ∪ t). "Solved" is the env's `reward_threshold` 475 (`pglab/ContinuousCartPole-v0`
 # registers CartPole-v1's). Seed 002 gives no ± for its curves, so no claim here is an equivalence. The
 # claim `rises_with_B` is the one rule for "a larger constant baseline learns better"; lab01's `larger_B_better`
 # cites it. The plateau is decided on the per-seed gains (B=50 − B=20 and B=80 − B=50 of the final return):

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 import pytest
+from scipy import stats as scipy_stats
 
 from pglab.stats import (
     INCONCLUSIVE,
@@ -18,6 +19,7 @@ from pglab.stats import (
     final_performance,
     iqm,
     runs_of,
+    student_t_interval,
     time_to_threshold,
     valid_only_if,
 )
@@ -36,10 +38,7 @@ def _coverage(draw, truth, statistic, paired=False) -> float:
 
 
 def test_mean_interval_covers_at_the_nominal_rate():
-    """n = 50 normal runs with known mean 2: coverage within 3 Monte Carlo SE of 95%.
-
-    (The bootstrap under-covers below ~30 runs — about 93% at n = 30 — which is why rules need n >= 10 and say n.)
-    """
+    """n = 50 normal runs with known mean 2: the bootstrap's coverage is within 3 Monte Carlo SE of 95%."""
     coverage = _coverage(lambda r: (r.normal(2.0, 1.0, 50),), 2.0, lambda x, axis=-1: x.mean(axis=axis))
     assert abs(coverage - 0.95) <= TOLERANCE, coverage
 
@@ -50,6 +49,57 @@ def test_unpaired_difference_interval_covers_at_the_nominal_rate():
 
     coverage = _coverage(draw, 0.0, lambda a, b, axis=-1: a.mean(axis=axis) - b.mean(axis=axis))
     assert abs(coverage - 0.95) <= TOLERANCE, coverage
+
+
+def test_with_few_runs_the_bootstrap_under_covers_and_the_rules_do_not():
+    """n = 3 normal runs: the BCa bootstrap alone covers the mean far below 95%; a rule on the mean (its hull
+    with the Student-t interval, exact for normal runs) covers at the nominal rate, as does an unpaired ordering
+    of a normal and a skewed arm (Welch)."""
+    rng = np.random.default_rng(7)
+    bootstrap = rule = ordering = 0
+    for _ in range(REPS):
+        x = rng.normal(2.0, 1.0, 3)
+        low, high = confidence_interval((x,), lambda v, axis=-1: v.mean(axis=axis))
+        bootstrap += low <= 2.0 <= high
+        low, high = Threshold(0.0, "x").decide(x).interval
+        rule += low <= 2.0 <= high
+        low, high = Ordering().decide(rng.normal(1.0, 1.0, 3), rng.exponential(1.0, 3)).interval
+        ordering += low <= 0.0 <= high
+    assert bootstrap / REPS < 0.85, bootstrap / REPS
+    assert rule / REPS >= 0.95 - TOLERANCE, rule / REPS
+    assert ordering / REPS >= 0.95 - TOLERANCE, ordering / REPS
+
+
+def test_student_t_interval_by_hand():
+    """One sample: mean ± t(0.975, n − 1) s / √n. Two: Welch's difference ± t(0.975, ν) √(s₁²/n₁ + s₂²/n₂),
+    with the Welch–Satterthwaite ν."""
+    x, y = np.array([1.0, 2.0, 4.0, 7.0]), np.array([0.0, 3.0, 3.5])
+    half = scipy_stats.t.ppf(0.975, 3) * x.std(ddof=1) / 2.0
+    assert np.allclose(student_t_interval((x,)), (x.mean() - half, x.mean() + half), rtol=1e-12)
+    vx, vy = x.var(ddof=1) / 4, y.var(ddof=1) / 3
+    nu = (vx + vy) ** 2 / (vx**2 / 3 + vy**2 / 2)
+    half = scipy_stats.t.ppf(0.975, nu) * np.sqrt(vx + vy)
+    d = x.mean() - y.mean()
+    assert np.allclose(student_t_interval((x, y)), (d - half, d + half), rtol=1e-12)
+    assert student_t_interval((np.full(3, 5.0), np.full(4, 2.0))) == (3.0, 3.0)
+    assert student_t_interval((x[:2],)) is None
+
+
+def test_rules_on_the_mean_report_the_hull_of_bootstrap_and_t_and_others_the_bootstrap():
+    a, b = np.array([10.0, 12.0, 30.0]), np.array([9.0, 10.0, 11.0])
+    boot = confidence_interval((a, b), lambda u, v, axis=-1: v.mean(axis=axis) - u.mean(axis=axis))
+    t_low, t_high = student_t_interval((a, b))
+    lower = Ordering(higher_is_better=False).decide(a, b)  # the statistic is mean(b) − mean(a)
+    assert lower.interval == (min(boot[0], -t_high), max(boot[1], -t_low))
+    assert lower.interval[0] < boot[0]  # with 3 runs the t-interval is the wider
+    target = Equivalence(5.0, "x").decide(a, target=12.0)
+    t_low, t_high = student_t_interval((a,))
+    assert np.isclose(target.interval[0], t_low - 12.0) and np.isclose(target.interval[1], t_high - 12.0)
+    median = Ordering(statistic="median").decide(a, b)
+    assert median.interval == confidence_interval(
+        (a, b), lambda u, v, axis=-1: np.median(u, axis=axis) - np.median(v, axis=axis)
+    )
+    assert "BCa bootstrap ∪ t" in lower.rule and "∪ t" not in median.rule
 
 
 def test_paired_interval_uses_the_pairing():

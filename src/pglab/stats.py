@@ -11,6 +11,11 @@ interval of the decisive statistic, n, the rule in words, and a verdict:
 
 Intervals are BCa bootstrap intervals over runs (``scipy.stats.bootstrap``, seeded), as recommended for the
 few-run regime by Agarwal et al. 2021 (rliable) and Efron & Tibshirani 1993; see reference ``statistics.md``.
+The bootstrap under-covers with few runs (on normal runs, 73% instead of 95% at n = 3, 84% at n = 5, 91% at
+n = 10; ``tests/test_stats.py``), so a
+rule on the mean reports the hull of the bootstrap interval and the Student-t one (Welch's for two unpaired
+arms), which is exact for normal runs at any n: with few runs the t-interval's width governs, with many the
+two agree. Medians and IQMs keep the bootstrap interval alone.
 """
 
 from __future__ import annotations
@@ -96,6 +101,43 @@ def confidence_interval(
     return float(low), float(high)
 
 
+def student_t_interval(samples: tuple[np.ndarray, ...]) -> tuple[float, float] | None:
+    """The Student-t 95% interval of mean(x) for one sample, or Welch's of mean(x) − mean(y) for two unpaired
+    ones (``scipy.stats.ttest_1samp`` / ``ttest_ind(equal_var=False)``); None if any has < MIN_RUNS runs.
+
+    Samples whose values are all equal give the degenerate interval of their (difference of) means.
+    """
+    if not 1 <= len(samples) <= 2:
+        raise ValueError(f"student_t_interval takes one or two samples, got {len(samples)}")
+    if min(len(s) for s in samples) < MIN_RUNS:
+        return None
+    if all(np.ptp(s) == 0 for s in samples):
+        value = float(samples[0][0] - (samples[1][0] if len(samples) == 2 else 0.0))
+        return value, value
+    if len(samples) == 1:
+        result = scipy_stats.ttest_1samp(samples[0], 0.0)
+    else:
+        result = scipy_stats.ttest_ind(*samples, equal_var=False)
+    interval = result.confidence_interval(CONFIDENCE)
+    return float(interval.low), float(interval.high)
+
+
+def _with_t_interval(
+    interval: tuple[float, float] | None,
+    statistic: str,
+    samples: tuple[np.ndarray, ...],
+    sign: float = 1.0,
+    shift: float = 0.0,
+) -> tuple[float, float] | None:
+    """For the mean, the hull of the bootstrap ``interval`` and the t-interval of ``sign`` × (mean of the
+    ``samples``, or their difference) − ``shift``, the same quantity; other statistics keep ``interval``."""
+    if statistic != "mean" or interval is None:
+        return interval
+    t = student_t_interval(samples)
+    ends = sorted((sign * t[0] - shift, sign * t[1] - shift))
+    return min(interval[0], ends[0]), max(interval[1], ends[1])
+
+
 def _verdict(
     interval: tuple[float, float] | None, low_bound: float, high_bound: float, *, closed: bool = False
 ) -> str:
@@ -111,6 +153,11 @@ def _verdict(
     if outside:
         return NOT_REPRODUCED
     return INCONCLUSIVE
+
+
+def _method(statistic: str) -> str:
+    """How a rule on ``statistic`` forms its interval, for its text."""
+    return "BCa bootstrap ∪ t" if statistic == "mean" else "BCa bootstrap"
 
 
 def _check_statistic(statistic: str) -> None:
@@ -135,9 +182,9 @@ class Ordering:
 
     def describe(self, a: str = "A", b: str = "B") -> str:
         high, low = (a, b) if self.higher_is_better else (b, a)
-        pairing = "paired by seed" if self.paired else "bootstrap over runs"
+        pairing = "paired by seed" if self.paired else "over runs"
         return (
-            f"{a} {'above' if self.higher_is_better else 'below'} {b}: 95% CI ({pairing}) of"
+            f"{a} {'above' if self.higher_is_better else 'below'} {b}: 95% CI ({pairing}, {_method(self.statistic)}) of"
             f" {self.statistic}({high}) − {self.statistic}({low}); reproduced if > 0, not reproduced if < 0,"
             " else inconclusive"
         )
@@ -151,11 +198,13 @@ class Ordering:
                 raise ValueError(f"paired arms need equal run counts, got {len(a)} and {len(b)}")
             diff = sign * (a - b)
             interval = confidence_interval((diff,), lambda d, axis=-1: func(d, axis=axis))
+            interval = _with_t_interval(interval, self.statistic, (diff,))
             estimate = float(func(diff))
         else:
             interval = confidence_interval(
                 (a, b), lambda x, y, axis=-1: sign * (func(x, axis=axis) - func(y, axis=axis))
             )
+            interval = _with_t_interval(interval, self.statistic, (a, b), sign=sign)
             estimate = float(sign * (func(a) - func(b)))
         return Decision(
             _verdict(interval, 0.0, math.inf), estimate, interval, min(len(a), len(b)), self.describe(*names)
@@ -190,7 +239,8 @@ class Equivalence:
     def describe(self, a: str = "A", b: str = "X", target: float | None = None) -> str:
         width = f"±{self.margin:g}×|{b}|" if self.relative else f"±{self.margin:g}"
         return (
-            f"95% CI of {self.statistic}({a}) − {b} inside {width} ({self.margin_source}): reproduced if inside,"
+            f"95% CI ({_method(self.statistic)}) of {self.statistic}({a}) − {b} inside {width}"
+            f" ({self.margin_source}): reproduced if inside,"
             " not reproduced if wholly outside, else inconclusive"
         )
 
@@ -204,6 +254,7 @@ class Equivalence:
         if b is None:
             bound = self._bound(float(target))
             interval = confidence_interval((a,), lambda x, axis=-1: func(x, axis=axis) - target)
+            interval = _with_t_interval(interval, self.statistic, (a,), shift=float(target))
             estimate = float(func(a) - target)
             rule = self.describe(names[0], f"{target:g}")
         else:
@@ -212,10 +263,12 @@ class Equivalence:
             if self.paired:
                 diff = a - b
                 interval = confidence_interval((diff,), lambda d, axis=-1: func(d, axis=axis))
+                interval = _with_t_interval(interval, self.statistic, (diff,))
             else:
                 interval = confidence_interval(
                     (a, b), lambda x, y, axis=-1: func(x, axis=axis) - func(y, axis=axis)
                 )
+                interval = _with_t_interval(interval, self.statistic, (a, b))
             estimate = float(func(a) - func(b))
             rule = self.describe(*names)
         n = len(a) if b is None else min(len(a), len(b))
@@ -244,7 +297,8 @@ class Threshold:
     def describe(self, a: str = "A") -> str:
         side = ">" if self.above else "<"
         return (
-            f"95% CI of {self.statistic}({a}) {side}= {self.value:g} ({self.value_source}): reproduced if the CI lies"
+            f"95% CI ({_method(self.statistic)}) of {self.statistic}({a}) {side}= {self.value:g} ({self.value_source}):"
+            " reproduced if the CI lies"
             f" wholly {'at or above' if self.above else 'at or below'} it, not reproduced if wholly on the other side,"
             " else inconclusive"
         )
@@ -252,7 +306,9 @@ class Threshold:
     def decide(self, a, *, name: str = "A") -> Decision:
         a = _as_runs(a, name)
         func = _STATISTIC[self.statistic]
-        interval = confidence_interval((a,), lambda x, axis=-1: func(x, axis=axis))
+        interval = _with_t_interval(
+            confidence_interval((a,), lambda x, axis=-1: func(x, axis=axis)), self.statistic, (a,)
+        )
         bounds = (self.value, math.inf) if self.above else (-math.inf, self.value)
         verdict = _verdict(interval, *bounds, closed=True)
         return Decision(verdict, float(func(a)), interval, len(a), self.describe(name))

@@ -9,7 +9,7 @@ against PPO), so that both use one definition:
   exclude the learning trend, which a plain std of the returns would count as volatility.
 - **spread** of an arm (across-run): each run's absolute deviation of a per-run value (e.g. its final return)
   from the median of its arm. The mean over an arm's runs is the mean absolute deviation from the median, a
-  robust spread that a claim's rule (mean over runs, bootstrap over runs) can decide. The bootstrap keeps the
+  robust spread that a claim's rule (mean over runs, interval over runs) can decide. The bootstrap keeps the
   arm's median fixed, so its interval slightly understates the uncertainty; notebooks say so.
 """
 
