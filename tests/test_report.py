@@ -355,7 +355,10 @@ def test_a_running_notebook_prints_its_progress_and_its_slow_cells(project, caps
     assert "IProgress" not in out
     executed = json.loads((project / "build" / "smoke" / "notebooks" / "good.ipynb").read_text())
     stored = "".join(
-        "".join(o["text"]) for c in executed["cells"] for o in c.get("outputs", []) if o.get("name") == "stderr"
+        "".join(o["text"])
+        for c in executed["cells"]
+        for o in c.get("outputs", [])
+        if o.get("name") == "stderr"
     )
     assert stored.count("toy loop") == 1 and "4/4 [" in stored, stored  # the bar's last state, not 5 redraws
     assert report.build("smoke", progress_every=0.5, quiet=True, force=True) == 0
