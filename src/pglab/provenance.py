@@ -133,16 +133,30 @@ def package_versions() -> dict[str, str]:
     return versions
 
 
+#: What builds write into a checkout (regenerated figures and site, archived runs): changes there do not make
+#: the code that produced them dirty.
+BUILD_OUTPUTS = ("figures", "report", "archive")
+
+
 @functools.cache
 def git_commit() -> str:
-    """The checkout's commit (``<sha>`` or ``<sha>-dirty``), or ``unknown`` outside git."""
+    """The checkout's commit (``<sha>``, or ``<sha>-dirty`` if a tracked file outside :data:`BUILD_OUTPUTS` has
+    changed), or ``unknown`` outside git."""
     root = project_root()
     try:
         sha = subprocess.run(
             ["git", "rev-parse", "HEAD"], cwd=root, capture_output=True, text=True, check=True
         ).stdout.strip()
         dirty = subprocess.run(
-            ["git", "status", "--porcelain", "--untracked-files=no"],
+            [
+                "git",
+                "status",
+                "--porcelain",
+                "--untracked-files=no",
+                "--",
+                ".",
+                *(f":!{d}" for d in BUILD_OUTPUTS),
+            ],
             cwd=root,
             capture_output=True,
             text=True,
