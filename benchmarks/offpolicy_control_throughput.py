@@ -4,12 +4,12 @@ reference against the fast path.
 Both learn from the same behaviour blocks of the task's default config (Mountain Car: GAC(0.9), TD critic, 8 x 8
 tilings + bias, behaviour episodes of up to 5,000 steps; Pendulum: GAC(0.5), 200-step episodes), in the same
 call, R = 1 and R = 15 runs in lockstep (``--runs``), from the same state: the fast learner's after ``--warmup``
-blocks (20,000 steps). That is a policy that has learned, as in most of a paper-scale run, where a peaked pi
-makes rho ~ 0, so c ~ 0 and the fast path's foldings (sparse.py) frequent; from theta = 0 it is faster still.
+blocks (20,000 steps): a policy that has learned, as in most of a paper-scale run.
 
 (a) dense: the blocks' features built as dense phi (N, n_features), then
     ``LinearOffPolicyActorCritic.step`` step by step (what the trainer did before the fast path);
-(b) fast: ``SparseOffPolicyActorCritic.update_active`` on the blocks' active indices (what ``train`` runs).
+(b) fast: ``SparseOffPolicyActorCritic.learn`` on the blocks' active indices, a block per compiled call (``train``
+    splits a block where an episode ends).
 
 Simulating and tile-coding a block (common to both) is timed once and added to each, so a rate is run-steps
 (behaviour steps summed over runs) per CPU second of training, evaluation excluded (a few target episodes every
@@ -45,7 +45,7 @@ from pglab.algos.offpolicy.control import (  # noqa: E402
     PendulumOffPolicyConfig,
     run_batched,
 )
-from pglab.algos.offpolicy.sparse import SparseOffPolicyActorCritic  # noqa: E402
+from pglab.algos.offpolicy.sparse import STATE, SparseOffPolicyActorCritic  # noqa: E402
 
 #: The default configurations (GAC(0.9) on Mountain Car, GAC(0.5) on Pendulum), by ``--task``.
 CONFIGS = {"mountain_car": MountainCarOffPolicyConfig(), "pendulum": PendulumOffPolicyConfig()}
@@ -68,20 +68,17 @@ def behaviour_blocks(config, n_runs: int, n_blocks: int) -> tuple[list[dict], fl
 
 def learned_state(config, blocks: list[dict], features) -> SparseOffPolicyActorCritic:
     """The fast learner after learning from ``blocks`` (the warm-up): rates are then measured on a policy that
-    has learned something, as in most of a paper-scale run (a peaked pi makes rho ~ 0, hence c ~ 0, frequent)."""
+    has learned something, as in most of a paper-scale run."""
     learner = SparseOffPolicyActorCritic(config.make_learner(len(blocks[0]["b_prob"]), features))
-    with np.errstate(over="ignore", invalid="ignore"):
-        for block in blocks:
-            *inputs, inv_b = learner.block_inputs(block)
-            for t in range(len(block["actions"])):
-                learner.update_active(*(x[t] for x in inputs), inv_b)
+    for block in blocks:
+        learner.learn(learner.block_inputs(block), 0, len(block["actions"]))
     return learner
 
 
 def dense_learning(config, blocks: list[dict], features, start: SparseOffPolicyActorCritic) -> float:
     """(a): CPU seconds of dense features and the dense update over the blocks, from the state ``start``."""
     learner = config.make_learner(len(blocks[0]["b_prob"]), features)
-    for name in ("w", "h", "theta", "e", "psi", "F", "rho_prev"):
+    for name in STATE:
         getattr(learner, name)[:] = getattr(start, name)
     cpu = time.process_time()
     with np.errstate(over="ignore", invalid="ignore"):
@@ -107,11 +104,8 @@ def fast_learning(blocks: list[dict], start: SparseOffPolicyActorCritic) -> floa
     state ``start`` (a copy of it learns)."""
     learner = copy.deepcopy(start)
     cpu = time.process_time()
-    with np.errstate(over="ignore", invalid="ignore"):
-        for block in blocks:
-            *inputs, inv_b = learner.block_inputs(block)
-            for t in range(len(block["actions"])):
-                learner.update_active(*(x[t] for x in inputs), inv_b)
+    for block in blocks:
+        learner.learn(learner.block_inputs(block), 0, len(block["actions"]))
     return time.process_time() - cpu
 
 

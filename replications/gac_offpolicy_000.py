@@ -61,8 +61,8 @@ MC_BETAS = scaled(smoke=MC_GRID[2:4], default=MC_GRID[:5], paper=MC_GRID[:5])  #
 TUNING_RUNS = scaled(smoke=1, default=3, paper=5)  # runs per grid cell, seeds 10,000 on
 PENDULUM_EPISODES = scaled(smoke=4, default=2_000, paper=2_000)  # 200-step behaviour episodes per run
 PENDULUM_EVAL_EVERY = scaled(smoke=2, default=100, paper=100)
-CONTROL_MAX_GROUP = scaled(smoke=150, default=150, paper=15)  # MC / Pendulum runs per sweep task (stored when
-# it ends, so a stopped paper build keeps finished batches; 10 runs cost 1.45x per run of 40, measured)
+CONTROL_MAX_GROUP = scaled(smoke=150, default=150, paper=30)  # MC / Pendulum runs per sweep task (stored when
+# it ends, so a stopped paper build keeps finished batches; 15 runs cost 1.3x per run of 30, benchmarks/)
 LAMBDA_GRID = scaled(
     smoke=(0.0, 0.5, 0.8, 0.9, 0.95, 1.0),
     default=tuple(i / 20 for i in range(21)),

@@ -14,11 +14,10 @@ from pglab.algos.offpolicy.control import (
     MountainCarOffPolicyConfig,
     PendulumOffPolicyConfig,
 )
-from pglab.algos.offpolicy.sparse import SCALE_BOUND, SparseOffPolicyActorCritic
+from pglab.algos.offpolicy.sparse import STATE, SparseOffPolicyActorCritic
 from pglab.algos.offpolicy.tabular import LinearOffPolicyActorCritic
 from pglab.envs.classic_batched import BatchedMountainCar
 
-STATE = ("w", "h", "theta", "e", "psi", "F", "rho_prev")
 N_RUNS, N_BLOCKS = 3, 6  # 6,000 steps per run
 
 
@@ -74,7 +73,7 @@ def _compare(reference: LinearOffPolicyActorCritic, blocks, features, random_sta
         phi = features(block["obs"].reshape(-1, block["obs"].shape[-1])).reshape(phi_shape)
         phi_next = features(block["next_obs"].reshape(-1, block["obs"].shape[-1])).reshape(phi_shape)
         phi_next *= ~block["terminated"][..., None]  # phi(terminal) = 0; truncation bootstraps
-        *inputs, inv_b = fast.block_inputs(block)
+        inputs = fast.block_inputs(block)
         for t in range(len(phi)):
             reference.step(
                 phi[t],
@@ -84,7 +83,7 @@ def _compare(reference: LinearOffPolicyActorCritic, blocks, features, random_sta
                 block["first"][t],
                 block["b_prob"],
             )
-            fast.update_active(*(x[t] for x in inputs), inv_b)
+            fast.learn(inputs, t, t + 1)
             steps += 1
             if steps % 1_000 == 0 or block["done"][t].any():
                 _assert_same_state(fast, reference, f"step {steps}")
@@ -173,18 +172,9 @@ def test_feature_indices_are_the_dense_features():
     np.testing.assert_array_equal(np.sort(index, axis=1), np.stack([np.flatnonzero(row) for row in phi]))
 
 
-def test_properties_are_copies_of_the_state():
-    """Writing into a property does not change the learner (they are computed from its scaled state)."""
-    config = MountainCarOffPolicyConfig()
-    features = config.features()
-    fast = SparseOffPolicyActorCritic(config.make_learner(2, features))
-    fast.w[:] = 1.0
-    assert (fast.w == 0).all()
-
-
-def test_run_many_equals_run_with_mixed_foldings():
-    """Five runs in lockstep fold sometimes one run (row by row), sometimes most (whole arrays): each run's
-    parameters still equal its run alone, number for number."""
+def test_run_many_equals_run_alone():
+    """Five runs in lockstep, their episodes ending at different steps (each end splits the compiled calls of
+    every run of the batch): each run's parameters equal its run alone, number for number."""
     config = MountainCarOffPolicyConfig(
         lam=0.9,
         alpha=0.1,
@@ -205,15 +195,15 @@ def test_run_many_equals_run_with_mixed_foldings():
 
 @pytest.mark.slow
 def test_fast_equals_dense_into_the_learned_phase():
-    """30,000 steps of GAC(0.9) at figure F5's step sizes from theta = 0: the policy becomes peaked enough that
-    rho ~ 0 forces foldings (c < 1 / SCALE_BOUND) at hundreds of steps, and the two learners still agree to 1e-12."""
+    """30,000 steps of GAC(0.9) at figure F5's step sizes from theta = 0: the policy becomes peaked (rho ~ 0 for
+    the actions it avoids, so the traces often restart), and the two learners still agree to 1e-12."""
     config = MountainCarOffPolicyConfig()
     blocks, features = _blocks(config, N_RUNS, 30)
     reference = config.make_learner(N_RUNS, features)
     _compare(reference, blocks, features, random_start=False)
-    # a peaked policy: in the last block, c = gamma lambda rho < 1 / SCALE_BOUND (a folding) at > 1% of the steps
+    # a peaked policy: in the last block, c = gamma lambda rho < 1 / 64 at > 1% of the steps
     last = blocks[-1]
     phi = features(last["obs"].reshape(-1, 2)).reshape(*last["active"].shape[:2], features.n_features)
     pi = reference.policy.probs(reference.theta[None], phi)
     rho = 3.0 * np.take_along_axis(pi, last["actions"][..., None], axis=-1)[..., 0]
-    assert (config.gamma * config.lam * rho < 1.0 / SCALE_BOUND).mean() > 0.01
+    assert (config.gamma * config.lam * rho < 1.0 / 64).mean() > 0.01

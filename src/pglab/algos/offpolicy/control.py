@@ -3,9 +3,9 @@
 
 The learner is :class:`pglab.algos.offpolicy.tabular.LinearOffPolicyActorCritic` (its docstring has the update
 equations; :meth:`~_OffPolicyControlConfig.make_learner` builds it, the dense reference). Training runs its fast
-equal for binary features, :class:`pglab.algos.offpolicy.sparse.SparseOffPolicyActorCritic`: gathers and
-scatters on the n_active feature indices and lazily scaled traces, equal to the dense update to rounding
-(tested step by step, 1e-12 relative); ``benchmarks/offpolicy_control_throughput.py`` measures the two.
+equal for binary features, :class:`pglab.algos.offpolicy.sparse.SparseOffPolicyActorCritic`: compiled, gathers
+on the n_active feature indices, from one episode end to the next in one call, equal to the dense update to
+rounding (tested step by step, 1e-12 relative); ``benchmarks/offpolicy_control_throughput.py`` measures the two.
 This module supplies behaviour data, features and the evaluation protocol:
 
 - **Behaviour.** Uniform random and independent of the learner: Mountain Car b(a|s) = 1/3 (rho = 3 pi(a|s)),
@@ -399,23 +399,31 @@ class _OffPolicyControlConfig:
             flat = block[source].reshape(-1, block[source].shape[-1])
             block[key] = features.indices(flat).reshape(BLOCK_STEPS, len(action_rngs), features.n_active)
         block["live"] = (~block["terminated"]).astype(np.float64)
-        block["any_done"] = block["done"].any(axis=1).tolist()
         return block, obs, first
 
     def _learn_block(self, learner: SparseOffPolicyActorCritic, block: dict, runs: _Runs) -> None:
-        """2. Learn from a block step by step; a run is evaluated when it completes eval_every episodes."""
-        *inputs, inv_b = learner.block_inputs(block)
-        for t in range(BLOCK_STEPS):
-            learner.update_active(*(x[t] for x in inputs), inv_b)
-            runs.episode_return += block["reward"][t]
-            runs.episode_length += 1
-            if block["any_done"][t]:
-                done = block["done"][t]
-                for r in np.flatnonzero(done & (runs.finished < self.episodes)).tolist():
-                    runs.episode_ended(r)
-                runs.episode_return[done], runs.episode_length[done] = 0.0, 0
-                if (runs.finished >= self.episodes).all():
-                    break
+        """2. Learn from a block, compiled from one episode end (of any run) to the next; a run is evaluated when it
+        completes eval_every episodes, with its parameters after the step that ended the episode. A run's return
+        is its own running sum over the block (``cumsum`` per run), so it does not depend on the other runs' ends."""
+        inputs, done_at = learner.block_inputs(block), block["done"]
+        cumulative = np.cumsum(block["reward"], axis=0)
+        since, last_end = np.zeros(len(runs.seeds)), np.full(len(runs.seeds), -1)  # at each run's last end
+        stops = (np.flatnonzero(done_at.any(axis=1)) + 1).tolist()  # after each step that ends an episode
+        start = 0
+        for stop in stops:
+            learner.learn(inputs, start, stop)
+            start, t, done = stop, stop - 1, done_at[stop - 1]
+            runs.episode_return[done] += cumulative[t, done] - since[done]
+            runs.episode_length[done] += t - last_end[done]
+            for r in np.flatnonzero(done & (runs.finished < self.episodes)).tolist():
+                runs.episode_ended(r)
+            runs.episode_return[done], runs.episode_length[done] = 0.0, 0
+            since[done], last_end[done] = cumulative[t, done], t
+            if (runs.finished >= self.episodes).all():
+                return
+        learner.learn(inputs, start, BLOCK_STEPS)
+        runs.episode_return += cumulative[-1] - since
+        runs.episode_length += BLOCK_STEPS - 1 - last_end
 
     def _result(
         self, returns, lengths, walls, evals, wall: float, w: np.ndarray, theta: np.ndarray
