@@ -37,7 +37,7 @@ from pglab.experiment import scaled
 
 RF_RUNS = scaled(smoke=2, default=30, paper=30)  # REINFORCE runs per variant, as robot_learning_002 (002: 30)
 RF_EPISODES = scaled(smoke=30, default=2_000, paper=50_000)  # episodes per run, as robot_learning_002
-PPO_RUNS = scaled(smoke=1, default=10, paper=30)  # runs of SB3 PPO and of pglab's PPO (seed 002: 30)
+PPO_RUNS = scaled(smoke=1, default=30, paper=30)  # runs of SB3 PPO and of pglab's PPO (seed 002: 30)
 PPO_STEPS = scaled(smoke=2_048, default=50_000, paper=50_000)  # env steps per PPO run (seed 001: 50,000)
 SAC_RUNS = scaled(smoke=1, default=3, paper=30)  # SB3 SAC runs (seed 001: >= 3, seed 002: 30)
 SAC_STEPS = scaled(smoke=300, default=50_000, paper=50_000)  # env steps per SAC run (seed 001: 50,000)
@@ -73,7 +73,7 @@ from pglab.analysis.ppo_vs_sac_002 import (
     run_summary,
 )
 from pglab.analysis.stability import deviation_from_median, return_noise
-from pglab.claims import ClaimSpec, Comparison, claims_table, record, verdict_of
+from pglab.claims import ClaimSpec, Comparison, claims_table, interval_text, record, verdict_of
 from pglab.notebook import markdown, start_notebook
 from pglab.plots import bar_chart, learning_curve, scatter_ellipses, strip_box
 from pglab.stats import Equivalence, Ordering, Threshold, final_performance
@@ -504,6 +504,8 @@ def said(claim_id: str) -> str:
 
 
 ms = summary["ms_per_step"]
+final_sd = ppo_final.groupby(level="algorithm").std()  # across seeds, per implementation
+half_width = 1.96 * final_sd.mean() * np.sqrt(2 / PPO_RUNS)
 calm = stability.groupby("algorithm")[["noise"]].mean()
 rf_protocol = summary.loc[RF_NAMES, "protocol_s"]
 markdown(
@@ -534,7 +536,12 @@ The actor-critic family spreads less across runs ({said("ac_family_lower_spread"
 {said("sac_less_stable_noise")}, wider spread {said("sac_less_stable_spread")}; seed 001's opposite reading
 ("PPO has its own spikes and decreases"): {said("ppo_spikier_001")}.
 
-**pglab's PPO** against SB3's at identical hyperparameters: {said("pglab_ppo_matches_sb3")}, and
+**pglab's PPO** against SB3's at identical hyperparameters: {said("pglab_ppo_matches_sb3")}
+(difference {matches.estimate:.1f}, 95% CI {interval_text(verdict_of(claims, "pglab_ppo_matches_sb3"))}). The
+two draw their initial weights and action noise from different generators, so their runs are unpaired, and
+their final returns spread by an SD of {final_sd.mean():.0f} across seeds, so the interval's expected half-width
+at {PPO_RUNS} runs each, 1.96 SD √(2 / n), is {half_width:.0f}: against the ±{PGLAB_MARGIN.margin:.0f} margin, even
+two identical implementations would seldom show equivalence at this n. The one-update tests pin pglab's update to SB3's `PPO.train`. pglab's PPO is
 {summary.loc[SB3_PPO, "train_s"] / summary.loc[PGLAB_PPO, "train_s"]:.1f}× faster per run
 ({said("pglab_ppo_faster")}). This notebook took {time.perf_counter() - notebook_start:.0f} s."""
 )
