@@ -205,11 +205,6 @@ def reproduce(claim_id: str, decision, measured=None, figure: str | None = None)
     )
 
 
-def as_check(decision) -> bool | None:
-    """A check decided by an interval: holds if the interval is inside, fails if wholly outside, else None."""
-    return {"reproduced": True, "not reproduced": False}.get(decision.verdict)
-
-
 # %% [markdown]
 # ## The exact harness: GAC(λ = 1) follows the gradient of J_b
 # For a fixed policy the expected GAC(λ) actor update per behaviour step can be computed exactly from the
@@ -664,8 +659,7 @@ claims.check(
     measured={
         f"{v.replace('λ', 'lam')} CI": d.interval for v, d in zip(online_variants, online, strict=True)
     },
-    holds=as_check(all_of(online)),
-    n=N_RUNS,
+    decision=all_of(online),  # an inconclusive interval fails: the match was not shown
     figure="f2_bias_vs_lambda",
     min_scale="default",
 )
