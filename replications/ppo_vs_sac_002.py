@@ -504,8 +504,6 @@ def said(claim_id: str) -> str:
 
 
 ms = summary["ms_per_step"]
-final_sd = ppo_final.groupby(level="algorithm").std()  # across seeds, per implementation
-half_width = 1.96 * final_sd.mean() * np.sqrt(2 / PPO_RUNS)
 calm = stability.groupby("algorithm")[["noise"]].mean()
 rf_protocol = summary.loc[RF_NAMES, "protocol_s"]
 markdown(
@@ -534,9 +532,14 @@ deviation of final returns from the median). Mean noise: SB3 PPO {calm.loc[SB3_P
 The actor-critic family spreads less across runs ({said("ac_family_lower_spread")}) and is less noisy
 ({said("ac_family_less_noisy")}). Seed 002's "SAC is less stable than PPO": noisier
 {said("sac_less_stable_noise")}, wider spread {said("sac_less_stable_spread")}; seed 001's opposite reading
-("PPO has its own spikes and decreases"): {said("ppo_spikier_001")}.
+("PPO has its own spikes and decreases"): {said("ppo_spikier_001")}."""
+)
 
-**pglab's PPO** against SB3's at identical hyperparameters: {said("pglab_ppo_matches_sb3")}
+# %%
+final_sd = ppo_final.groupby(level="algorithm").std()  # across seeds, per implementation
+half_width = 1.96 * final_sd.mean() * np.sqrt(2 / PPO_RUNS)
+markdown(
+    f"""**pglab's PPO** against SB3's at identical hyperparameters: {said("pglab_ppo_matches_sb3")}
 (difference {matches.estimate:.1f}, 95% CI {interval_text(verdict_of(claims, "pglab_ppo_matches_sb3"))}). The
 two draw their initial weights and action noise from different generators, so their runs are unpaired, and
 their final returns spread by an SD of {final_sd.mean():.0f} across seeds, so the interval's expected half-width

@@ -9,7 +9,7 @@ import pandas as pd
 import pytest
 
 from pglab.claims import CLAIM_KEYS, Claim, Claims, read_claims
-from pglab.plots import bar_chart, bootstrap_mean_ci, learning_curve
+from pglab.plots import bar_chart, bootstrap_mean_ci, learning_curve, strip_box
 from pglab.stats import Equivalence, Threshold
 
 
@@ -228,3 +228,16 @@ def test_strip_box_keeps_every_run_of_the_ordered_categories(tmp_path):
     data = pd.read_csv(tmp_path / "strip.csv")
     # one row per run of the listed categories; "c" is not asked for and "z" has no runs
     assert sorted(data["noise"]) == [0.5, 0.5, 1.0, 2.0, 4.0] and set(data["algo"]) == {"a", "b"}
+
+
+def test_strip_box_draws_the_same_figure_twice(tmp_path):
+    """Every run is a point spread evenly over its box, not randomly jittered: a rebuild from the same runs
+    writes the same PNG, byte for byte (seaborn's stripplot drew from numpy's global random state)."""
+    runs = pd.DataFrame({"variant": ["a"] * 7 + ["b"] * 3, "value": np.arange(10.0)})
+    images = [
+        strip_box(
+            runs, tmp_path / f"spread_{k}", title="t", x="variant", y="value", ylabel="value"
+        ).read_bytes()
+        for k in range(2)
+    ]
+    assert images[0] == images[1]

@@ -449,9 +449,12 @@ def strip_box(
     ax.boxplot(
         groups, positions=range(len(order)), widths=0.6, showfliers=False, medianprops={"color": "black"}
     )
-    sns.stripplot(
-        data=data, x=x, y=y, order=order, hue=x, hue_order=order, ax=ax, size=4, alpha=0.7, legend=False
-    )
+    colors = sns.color_palette(PALETTE, len(order))
+    for i, values in enumerate(
+        groups
+    ):  # evenly spread, not randomly jittered: a rebuild draws the same figure
+        jitter = np.linspace(-0.2, 0.2, len(values)) if len(values) > 1 else np.zeros(len(values))
+        ax.scatter(i + jitter, values, color=colors[i], s=16, alpha=0.7, zorder=3)
     ax.set_xticks(range(len(order)), [f"{label}\n(n = {counts[label]})" for label in order])
     if log:
         ax.set_yscale("log")
