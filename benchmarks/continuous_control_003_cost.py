@@ -59,8 +59,11 @@ def main() -> None:
         "--batches", type=int, default=10, help="policy batches of the TRPO and Q-Prop probes"
     )
     args = parser.parse_args()
-    if args.updates < 1 or args.batches * TRPO_BATCH <= QPROP_WARMUP:
-        parser.error(f"--updates must be ≥ 1 and --batches > {QPROP_WARMUP / TRPO_BATCH:g}")
+    min_batches = QPROP_WARMUP // TRPO_BATCH + 1  # Q-Prop's critic must train in the probe
+    if args.updates < 1 or args.batches < min_batches:
+        parser.error(
+            f"--updates must be ≥ 1 and --batches ≥ {min_batches}, got {args.updates} and {args.batches}"
+        )
     torch.set_num_threads(1)
     projected = {}
     for name, cls in OFF_POLICY.items():
