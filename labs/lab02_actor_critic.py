@@ -45,7 +45,7 @@ BUDGETS = scaled(
 TEST_EPISODES = scaled(smoke=2, default=10, paper=100)  # deterministic test episodes per run
 SB3_RUNS = scaled(smoke=1, default=3, paper=10)  # SB3 PPO and SAC runs on the continuous cart-pole (Part 3)
 SB3_PPO_STEPS = scaled(smoke=2_048, default=10_240, paper=50_000)  # seed 001: 50k for both
-SAC_STEPS = scaled(smoke=200, default=1_000, paper=50_000)  # SAC costs ~20 ms per step here: kept tiny
+SAC_STEPS = scaled(smoke=200, default=1_000, paper=50_000)  # SAC costs ~20 ms per step here: tiny below paper
 WORKERS = scaled(smoke=1, default=None, paper=None)  # training processes (None: PGLAB_WORKERS or all cores)
 
 # %%
@@ -57,6 +57,7 @@ import pandas as pd
 from pglab.algos.sb3 import SB3PPOConfig, SB3SACConfig
 from pglab.analysis.classic_control_004 import (
     ALGORITHMS,
+    SEED_004_BUDGETS,
     reward_threshold,
     sweep_configs,
     with_env_and_algorithm,
@@ -265,12 +266,15 @@ def episodes_to_solve(returns: np.ndarray, threshold: float, window: int) -> int
 check.exercise_4(episodes_to_solve)
 
 # %% [markdown]
-# Now train seed 004's three algorithms with its hyperparameters (`pglab.analysis.classic_control_004`;
-# `replications/classic_control_004` runs them with seed 004's budgets) on short budgets: REINFORCE and
-# actor-critic for a fixed number of episodes, PPO for a fixed number of env steps. Runs are cached: a second
-# execution only redraws.
+# Now train seed 004's three algorithms with its hyperparameters (`pglab.analysis.classic_control_004`) on the
+# budgets of `BUDGETS`: short ones at smoke and default scale, seed 004's own at paper scale (there these are
+# the runs of `replications/classic_control_004`). REINFORCE and actor-critic train for a fixed number of
+# episodes, PPO for a fixed number of env steps. Runs are cached: a second execution only redraws.
 
 # %%
+budget_label = (
+    "seed 004's budgets" if BUDGETS == {env: SEED_004_BUDGETS[env] for env in BUDGETS} else "short budgets"
+)
 sweep = run_sweep(sweep_configs(BUDGETS, TEST_EPISODES), range(RUNS), workers=WORKERS, desc="seed 004 runs")
 episodes = with_env_and_algorithm(sweep.episodes)
 scalars = with_env_and_algorithm(sweep.scalars)
@@ -278,7 +282,7 @@ for env in BUDGETS:
     learning_curve(
         episodes[episodes["env"] == env],
         out / f"learning_curves_{env.lower()}",
-        title=f"seed 004 on {env} (short budgets), {RUNS} runs each",
+        title=f"seed 004 on {env} ({budget_label}), {RUNS} runs each",
         hue="algorithm",
         hue_order=ALGORITHMS,
         window=10 if min(BUDGETS[env].actor_critic_episodes, BUDGETS[env].reinforce_episodes) >= 20 else 1,
@@ -310,10 +314,11 @@ table.round(1)
 
 # %% [markdown]
 # Seed 004 finds PPO the fastest learner on CartPole and one-step actor-critic the fastest on Acrobot. We test
-# both on these short budgets, with the interval of a difference of medians over the runs (`pglab.stats`):
+# both on these budgets, with the interval of a difference of medians over the runs (`pglab.stats`):
 # PPO against REINFORCE in env steps until the 10-episode average reaches 475 (both capped at PPO's budget,
 # a run that never gets there counting as the cap), and actor-critic against REINFORCE in episodes until −100
-# (capped at actor-critic's episode budget). With 3 runs per arm expect wide intervals.
+# (capped at actor-critic's episode budget). With 3 runs per arm (default scale; paper scale has 10) expect
+# wide intervals.
 
 # %%
 fewer = Ordering(higher_is_better=False, statistic="median")
@@ -354,8 +359,9 @@ recent(2)
 # ## Part 3. SB3's PPO and SAC on the continuous cart-pole (Task 4)
 # Back to lab 1's continuous cart-pole (±1 N). Stable-Baselines3's PPO (on-policy, one gradient phase per 2048
 # steps) and SAC (off-policy, one gradient step on a 512-sample replay batch *per env step*) with seed 002's
-# settings. SAC is expensive per step, so it gets only a few hundred to a thousand steps here: compare the time
-# per env step, and read the returns as "after equal *time*", not equal steps.
+# settings. SAC is expensive per step, so below paper scale it gets only a few hundred to a thousand steps
+# (`SAC_STEPS`), far fewer than PPO: compare the time per env step, and read those returns as "after equal
+# *time*", not equal steps. At paper scale both train seed 001's 50,000 steps.
 
 # %%
 sb3 = run_sweep(
@@ -417,20 +423,22 @@ nb.finish()
 # biased by exactly the critic's error, and n-step returns move between the two. SB3's SAC costs far more
 # wall-clock per env step than its PPO, as seeds 001 and 002 found.
 #
-# **Where we differ or add.** (1) Budgets: Part 2 trains a few hundred episodes and 30,000 PPO steps per run
-# with 3 runs per arm (seed 004: up to 3,000 episodes and 100,000 steps, 5 runs), so most runs stop before
-# they are solved and the claims' intervals are wide; `replications/classic_control_004` runs seed 004's own
-# budgets. (2) "Fastest" is measured with censoring at a common cap (a run that never gets there counts as the
-# cap), not by averaging only the runs that got there, which flatters an algorithm that often fails. (3) SAC
-# trains for only a thousand steps here, so its returns say nothing about what it reaches after 50,000; the
-# time per step does not depend on the budget.
+# **Where we differ or add.** (1) Budgets: at default scale Part 2 trains 60–400 episodes and 30,000 PPO steps
+# per run with 3 runs per arm (seed 004: up to 3,000 episodes and 100,000 steps, 5 runs), so most runs stop
+# before they are solved and the claims' intervals are wide; paper scale trains seed 004's own budgets with 10
+# runs per arm, the runs of `replications/classic_control_004`. (2) "Fastest" is measured with censoring at a
+# common cap (a run that never gets there counts as the cap), not by averaging only the runs that got there,
+# which flatters an algorithm that often fails. (3) At default scale SAC trains for only a thousand steps, so
+# its returns there say nothing about what it reaches after 50,000 (paper scale trains seed 001's 50,000; the
+# test return against seed 001's 495 ± 27 is `replications/ppo_vs_sac_002`'s claim `sac_test_001`); the time
+# per step does not depend on the budget.
 
 # %%
 verdict = {c.id: c.verdict for c in claims.items}
 markdown(
     f"**The numbers behind the discussion** ({claims.scale} scale). Random walk, {WALKS} walks: TD variance "
     f"{td_true['variance']:.4f} (exact 1/36 = {1 / 36:.4f}), MC variance {mc_true['variance']:.4f} (exact 0.25), TD "
-    f"bias with the +0.2 critic {td_off['bias']:.3f}. Seed 004 on short budgets ({RUNS} runs): PPO fewer steps "
+    f"bias with the +0.2 critic {td_off['bias']:.3f}. Seed 004 on {budget_label} ({RUNS} runs): PPO fewer steps "
     f"on CartPole *{verdict['ppo_cartpole_fewer_steps']}*, actor-critic fewer episodes on Acrobot "
     f"*{verdict['ac_acrobot_fewer_episodes']}*. SB3 ms per env step: "
     + ", ".join(f"{k} {1000 * v:.2f}" for k, v in sb3_table["s_per_env_step"].items())
