@@ -51,13 +51,15 @@ def _untimed(frame):
 
 
 def test_local_cluster_sweep_stores_each_run_once_and_equals_the_process_pool(tmp_path, monkeypatch):
-    """PGLAB_SCHEDULER=local:2: batched REINFORCE groups and single toy runs; the same runs as the pool."""
+    """PGLAB_SCHEDULER=local:2, a sweep of 20 runs (issue #12): batched REINFORCE groups and single toy runs
+    give the same runs as the process pool."""
     configs = {
         "none": ReinforceConfig(episodes=30, test_episodes=3),
         "constant": ReinforceConfig(episodes=30, test_episodes=3, baseline="constant"),
+        "standardized": ReinforceConfig(episodes=30, test_episodes=3, baseline="standardized"),
         "toy": CountingConfig(log=str(tmp_path / "toy")),
     }
-    seeds = [0, 1, 2]
+    seeds = [0, 1, 2, 3, 4]
     monkeypatch.setenv("PGLAB_SCHEDULER", "local:2")
     dask_store = CountingStore(tmp_path / "dask")
     on_dask = run_sweep(configs, seeds, store=dask_store, progress=False)
@@ -69,7 +71,7 @@ def test_local_cluster_sweep_stores_each_run_once_and_equals_the_process_pool(tm
     assert len(list((tmp_path / "dask").glob("*Config/*.json.gz"))) == len(every_run)
     assert {t for c, _, t in dask_store.puts if "Reinforce" in c} == {"run_group"}
     assert {t for c, _, t in dask_store.puts if "Counting" in c} == {"single"}
-    assert on_dask.trained == in_pool.trained == 9 and list(on_dask.runs) == list(in_pool.runs)
+    assert on_dask.trained == in_pool.trained == 20 and list(on_dask.runs) == list(in_pool.runs)
     for key, pooled in in_pool.runs.items():
         run = on_dask.runs[key]
         assert _untimed(run.episodes).equals(_untimed(pooled.episodes)), key
